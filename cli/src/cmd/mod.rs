@@ -1,0 +1,3 @@
+//! One module per subcommand, each with `Args` (clap) and `run(Args) -> Result<(), Failure>`.
+
+pub mod check;
