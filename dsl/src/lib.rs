@@ -1,7 +1,11 @@
 //! rail-dsl: the `.rail` modelling language.
 //!
-//! Text -> [`ast::File`] (spanned, `parse`) -> [`ir::Model`] (typed ids, SI units,
-//! dimension-checked, `validate`). Errors are [`diag::Diagnostic`]s with spans.
+//! Text -> [`ast::File`] (spanned, [`parse()`]) -> [`ir::Model`] (typed ids, SI units,
+//! dimension-checked, [`load`]). Errors are [`diag::Diagnostic`]s with spans.
 
+pub mod ast;
 pub mod diag;
 pub mod ir;
+pub mod parse;
+
+pub use parse::parse;
