@@ -1,6 +1,11 @@
 //! rail-codegen: from a validated `rail_dsl::ir::Model` to equations of motion and code.
 //!
+//! Stages: `ir::Model` -> [`mechanics::derive`] -> [`eom::Eom`] -> kernels -> Rust tokens
+//! ([`emit`]) or a tape (`rail_runtime::tape`).
+//!
 //! - [`sym`]: the symbolic expression graph (hash-consed DAG, canonicalising constructors,
 //!   memoised differentiation).
+//! - [`eom`]: the derived equations, the contract between derivation and emission.
 
+pub mod eom;
 pub mod sym;
