@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 
 /// A byte range in one source file (`file` indexes `ir::Model::sources` or the
 /// [`SourceMap`] given to [`render`]).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
+)]
 pub struct Span {
     pub file: u32,
     pub start: u32,
@@ -18,7 +20,20 @@ pub struct Span {
 
 impl Span {
     pub fn new(file: u32, start: usize, end: usize) -> Span {
-        Span { file, start: start as u32, end: end as u32 }
+        Span {
+            file,
+            start: start as u32,
+            end: end as u32,
+        }
+    }
+
+    /// The span from the start of `self` to the end of `other` (same file).
+    pub fn to(self, other: Span) -> Span {
+        Span {
+            file: self.file,
+            start: self.start.min(other.start),
+            end: self.end.max(other.end),
+        }
     }
 }
 
@@ -42,10 +57,19 @@ pub struct Diagnostic {
 
 impl Diagnostic {
     pub fn error(span: Span, message: impl Into<String>) -> Diagnostic {
-        Diagnostic { severity: Severity::Error, message: message.into(), span, labels: Vec::new(), help: None }
+        Diagnostic {
+            severity: Severity::Error,
+            message: message.into(),
+            span,
+            labels: Vec::new(),
+            help: None,
+        }
     }
     pub fn warning(span: Span, message: impl Into<String>) -> Diagnostic {
-        Diagnostic { severity: Severity::Warning, ..Diagnostic::error(span, message) }
+        Diagnostic {
+            severity: Severity::Warning,
+            ..Diagnostic::error(span, message)
+        }
     }
     pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
         self.help = Some(help.into());
@@ -70,4 +94,113 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, col)
+}
+
+/// Renders diagnostics rustc-style through ariadne:
+///
+/// ```text
+/// error: unknown name `gama`
+///   --> models/x.rail:7:22
+///    |
+///  7 |   param f = 2 * gama
+///    |                 ^^^^ unknown name `gama`
+///    |
+///    | help: did you mean `gamma`?
+/// ```
+///
+/// Errors come first in the given order, then warnings. Spans outside the source map are
+/// rendered as a header line only. `color` turns on ANSI colours (never in tests or CI).
+pub fn render(diags: &[Diagnostic], sources: &SourceMap, color: bool) -> String {
+    let mut out = String::new();
+    let ordered = diags
+        .iter()
+        .filter(|d| d.is_error())
+        .chain(diags.iter().filter(|d| !d.is_error()));
+    for d in ordered {
+        out.push_str(&render_one(d, sources, color));
+    }
+    let errors = diags.iter().filter(|d| d.is_error()).count();
+    if errors > 0 {
+        let s = if errors == 1 { "" } else { "s" };
+        out.push_str(&format!("error: {errors} error{s} found, model rejected\n"));
+    }
+    out
+}
+
+/// A span clamped into its text, on character boundaries, never backwards.
+fn clamp(span: Span, text: &str) -> std::ops::Range<usize> {
+    let start = text.floor_char_boundary((span.start as usize).min(text.len()));
+    let end = text.ceil_char_boundary((span.end as usize).clamp(start, text.len()));
+    start..end
+}
+
+fn render_one(d: &Diagnostic, sources: &SourceMap, color: bool) -> String {
+    use ariadne::{CharSet, Color, Config, IndexType, Label, Report, ReportKind};
+    let (word, tint) = match d.severity {
+        Severity::Error => ("error", Color::Red),
+        Severity::Warning => ("warning", Color::Yellow),
+    };
+    let Some((path, text)) = sources.get(d.span.file as usize) else {
+        let mut s = format!("{word}: {}\n", d.message);
+        if let Some(h) = &d.help {
+            s.push_str(&format!("  = help: {h}\n"));
+        }
+        return s;
+    };
+    let (line, col) = line_col(text, d.span.start as usize);
+    let config = Config::default()
+        .with_color(color)
+        .with_char_set(CharSet::Ascii)
+        .with_index_type(IndexType::Byte)
+        .with_compact(false);
+    let primary = clamp(d.span, text);
+    let mut report = Report::build(
+        ReportKind::Custom(word, tint),
+        (d.span.file, primary.clone()),
+    )
+    .with_config(config)
+    .with_message(&d.message);
+    report = report.with_label(
+        Label::new((d.span.file, primary))
+            .with_message(&d.message)
+            .with_color(tint),
+    );
+    for (span, msg) in &d.labels {
+        if let Some((_, t)) = sources.get(span.file as usize) {
+            report = report.with_label(
+                Label::new((span.file, clamp(*span, t)))
+                    .with_message(msg)
+                    .with_color(Color::Blue),
+            );
+        }
+    }
+    if let Some(h) = &d.help {
+        report = report.with_help(h);
+    }
+    let cache = ariadne::sources(
+        sources
+            .iter()
+            .enumerate()
+            .map(|(i, (_, t))| (i as u32, t.clone())),
+    );
+    let mut buf = Vec::new();
+    if report.finish().write(cache, &mut buf).is_err() {
+        return format!("{word}: {}\n  --> {path}:{line}:{col}\n", d.message);
+    }
+    let raw = String::from_utf8_lossy(&buf).into_owned();
+    // ariadne heads the snippet with `,-[ file:line:col ]`; rustc writes `--> file:line:col`.
+    let mut s = String::new();
+    let mut headed = false;
+    for l in raw.lines() {
+        let trimmed = l.trim_start();
+        if !headed && (trimmed.starts_with(",-[") || trimmed.starts_with("╭─[")) {
+            let indent = &l[..l.len() - trimmed.len()];
+            s.push_str(&format!("{indent}--> {path}:{line}:{col}\n"));
+            headed = true;
+            continue;
+        }
+        s.push_str(&l.replace("Help:", "help:"));
+        s.push('\n');
+    }
+    s
 }

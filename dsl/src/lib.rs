@@ -6,6 +6,11 @@
 pub mod ast;
 pub mod diag;
 pub mod ir;
+pub mod load;
 pub mod parse;
+pub mod units;
+pub mod validate;
+
+pub use load::{Loaded, Rejected, load, load_source};
 
 pub use parse::parse;
