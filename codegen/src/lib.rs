@@ -7,5 +7,8 @@
 //!   memoised differentiation).
 //! - [`eom`]: the derived equations, the contract between derivation and emission.
 
+pub mod emit;
 pub mod eom;
 pub mod sym;
+
+pub use emit::{generate, generate_source};
