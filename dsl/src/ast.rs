@@ -174,11 +174,7 @@ pub enum Law {
     /// `stiffness EXPR` / `coefficient EXPR` (keyword as written in `keyword`).
     Scalar { keyword: Ident, value: Expr },
     /// `stiffness (kx = .., ky = .., kz = ..)` / `coefficient (cx = .., ...)`.
-    Components {
-        keyword: Ident,
-        args: Vec<Arg>,
-        span: Span,
-    },
+    Components { keyword: Ident, args: Vec<Arg>, span: Span },
     /// `force deadband(clearance = .., stiffness = ..)`.
     DeadBand { args: Vec<Arg>, span: Span },
     /// `force table(u : F, ...)`.

@@ -9,9 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// A byte range in one source file (`file` indexes `ir::Model::sources` or the
 /// [`SourceMap`] given to [`render`]).
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize, Deserialize)]
 pub struct Span {
     pub file: u32,
     pub start: u32,
@@ -20,20 +18,12 @@ pub struct Span {
 
 impl Span {
     pub fn new(file: u32, start: usize, end: usize) -> Span {
-        Span {
-            file,
-            start: start as u32,
-            end: end as u32,
-        }
+        Span { file, start: start as u32, end: end as u32 }
     }
 
     /// The span from the start of `self` to the end of `other` (same file).
     pub fn to(self, other: Span) -> Span {
-        Span {
-            file: self.file,
-            start: self.start.min(other.start),
-            end: self.end.max(other.end),
-        }
+        Span { file: self.file, start: self.start.min(other.start), end: self.end.max(other.end) }
     }
 }
 
@@ -57,19 +47,10 @@ pub struct Diagnostic {
 
 impl Diagnostic {
     pub fn error(span: Span, message: impl Into<String>) -> Diagnostic {
-        Diagnostic {
-            severity: Severity::Error,
-            message: message.into(),
-            span,
-            labels: Vec::new(),
-            help: None,
-        }
+        Diagnostic { severity: Severity::Error, message: message.into(), span, labels: Vec::new(), help: None }
     }
     pub fn warning(span: Span, message: impl Into<String>) -> Diagnostic {
-        Diagnostic {
-            severity: Severity::Warning,
-            ..Diagnostic::error(span, message)
-        }
+        Diagnostic { severity: Severity::Warning, ..Diagnostic::error(span, message) }
     }
     pub fn with_help(mut self, help: impl Into<String>) -> Diagnostic {
         self.help = Some(help.into());
@@ -112,10 +93,7 @@ pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
 /// rendered as a header line only. `color` turns on ANSI colours (never in tests or CI).
 pub fn render(diags: &[Diagnostic], sources: &SourceMap, color: bool) -> String {
     let mut out = String::new();
-    let ordered = diags
-        .iter()
-        .filter(|d| d.is_error())
-        .chain(diags.iter().filter(|d| !d.is_error()));
+    let ordered = diags.iter().filter(|d| d.is_error()).chain(diags.iter().filter(|d| !d.is_error()));
     for d in ordered {
         out.push_str(&render_one(d, sources, color));
     }
@@ -154,44 +132,37 @@ fn render_one(d: &Diagnostic, sources: &SourceMap, color: bool) -> String {
         .with_index_type(IndexType::Byte)
         .with_compact(false);
     let primary = clamp(d.span, text);
-    let mut report = Report::build(
-        ReportKind::Custom(word, tint),
-        (d.span.file, primary.clone()),
-    )
-    .with_config(config)
-    .with_message(&d.message);
-    report = report.with_label(
-        Label::new((d.span.file, primary))
-            .with_message(&d.message)
-            .with_color(tint),
-    );
+    // Sources are identified by their path, so ariadne's own headers name the file.
+    let id = |file: u32| sources.get(file as usize).map_or_else(String::new, |s| s.0.clone());
+    let mut report = Report::build(ReportKind::Custom(word, tint), (id(d.span.file), primary.clone()))
+        .with_config(config)
+        .with_message(&d.message);
+    report = report.with_label(Label::new((id(d.span.file), primary)).with_message(&d.message).with_color(tint));
     for (span, msg) in &d.labels {
         if let Some((_, t)) = sources.get(span.file as usize) {
-            report = report.with_label(
-                Label::new((span.file, clamp(*span, t)))
-                    .with_message(msg)
-                    .with_color(Color::Blue),
-            );
+            report = report
+                .with_label(Label::new((id(span.file), clamp(*span, t))).with_message(msg).with_color(Color::Blue));
         }
     }
     if let Some(h) = &d.help {
         report = report.with_help(h);
     }
-    let cache = ariadne::sources(
-        sources
-            .iter()
-            .enumerate()
-            .map(|(i, (_, t))| (i as u32, t.clone())),
-    );
+    let cache = ariadne::sources(sources.iter().map(|(p, t)| (p.clone(), t.clone())));
     let mut buf = Vec::new();
     if report.finish().write(cache, &mut buf).is_err() {
         return format!("{word}: {}\n  --> {path}:{line}:{col}\n", d.message);
     }
     let raw = String::from_utf8_lossy(&buf).into_owned();
     // ariadne heads the snippet with `,-[ file:line:col ]`; rustc writes `--> file:line:col`.
-    let mut s = String::new();
+    // The first line is ariadne's `error: message`, coloured even without colour; write our own.
+    let mut s = if color {
+        let code = if d.is_error() { "\x1b[1;31m" } else { "\x1b[1;33m" };
+        format!("{code}{word}\x1b[0m: {}\n", d.message)
+    } else {
+        format!("{word}: {}\n", d.message)
+    };
     let mut headed = false;
-    for l in raw.lines() {
+    for l in raw.lines().skip(1) {
         let trimmed = l.trim_start();
         if !headed && (trimmed.starts_with(",-[") || trimmed.starts_with("╭─[")) {
             let indent = &l[..l.len() - trimmed.len()];

@@ -74,18 +74,10 @@ impl Dim {
         Dim { mass, length, time }
     }
     pub fn mul(self, o: Dim) -> Dim {
-        Dim::new(
-            self.mass + o.mass,
-            self.length + o.length,
-            self.time + o.time,
-        )
+        Dim::new(self.mass + o.mass, self.length + o.length, self.time + o.time)
     }
     pub fn div(self, o: Dim) -> Dim {
-        Dim::new(
-            self.mass - o.mass,
-            self.length - o.length,
-            self.time - o.time,
-        )
+        Dim::new(self.mass - o.mass, self.length - o.length, self.time - o.time)
     }
     pub fn powi(self, k: i8) -> Dim {
         Dim::new(self.mass * k, self.length * k, self.time * k)
@@ -102,11 +94,7 @@ impl std::fmt::Display for Dim {
         let mut den = Vec::new();
         for (sym, e) in [("kg", self.mass), ("m", self.length), ("s", self.time)] {
             let part = |e: i8| {
-                if e == 1 {
-                    sym.to_string()
-                } else {
-                    format!("{sym}^{e}")
-                }
+                if e == 1 { sym.to_string() } else { format!("{sym}^{e}") }
             };
             match e.cmp(&0) {
                 std::cmp::Ordering::Greater => num.push(part(e)),
@@ -114,11 +102,7 @@ impl std::fmt::Display for Dim {
                 std::cmp::Ordering::Equal => {}
             }
         }
-        let num = if num.is_empty() {
-            "1".to_string()
-        } else {
-            num.join("*")
-        };
+        let num = if num.is_empty() { "1".to_string() } else { num.join("*") };
         match den.len() {
             0 => write!(f, "{num}"),
             1 => write!(f, "{num}/{}", den[0]),
@@ -375,10 +359,7 @@ pub enum Profile {
     Cone(Expr),
     /// Tabulated rolling-radius difference Δr(y) of the left wheel (SI), right wheel mirrored;
     /// from a CSV of `y, dr` pairs.
-    Table {
-        path: String,
-        samples: Vec<(f64, f64)>,
-    },
+    Table { path: String, samples: Vec<(f64, f64)> },
 }
 
 /// Creep law: forces from creepages.
@@ -387,26 +368,13 @@ pub enum Profile {
 pub enum CreepLaw {
     /// Carter/Kalker linear: X = −f11 ξx, Y = −f22 ξy − f23 φ, Mz = f23 ξy − f33 φ.
     /// `linear(f)` gives f11 = f22 = f, f23 = f33 = 0.
-    Linear {
-        f11: Expr,
-        f22: Expr,
-        f23: Expr,
-        f33: Expr,
-    },
+    Linear { f11: Expr, f22: Expr, f23: Expr, f33: Expr },
     /// Kalker's linear theory from the Hertz ellipse: Young's modulus, Poisson's ratio,
     /// wheel transverse radius of curvature and rail head radius (SI).
-    Kalker {
-        young: Expr,
-        poisson: Expr,
-        wheel_radius_transverse: Expr,
-        rail_radius: Expr,
-    },
+    Kalker { young: Expr, poisson: Expr, wheel_radius_transverse: Expr, rail_radius: Expr },
     /// A nonlinear law by name with its arguments (e.g. `dry_friction(f, f1)`,
     /// `saturating(f, mu)`, `polach(...)`), interpreted by the derivation.
-    Nonlinear {
-        law: String,
-        args: Vec<(String, Expr)>,
-    },
+    Nonlinear { law: String, args: Vec<(String, Expr)> },
 }
 
 /// A wheel-rail contact pair (a wheelset) on a body.
@@ -434,10 +402,7 @@ pub enum Signal {
     /// a·sin(2π x / L), x the distance travelled.
     Sine { amplitude: Expr, wavelength: Expr },
     /// Samples (x, value) from a CSV file, interpolated linearly in x.
-    Samples {
-        path: String,
-        samples: Vec<(f64, f64)>,
-    },
+    Samples { path: String, samples: Vec<(f64, f64)> },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -507,16 +472,10 @@ pub struct Model {
 
 impl Model {
     pub fn param_id(&self, name: &str) -> Option<ParamId> {
-        self.params
-            .iter()
-            .position(|p| p.name == name)
-            .map(|i| ParamId(i as u32))
+        self.params.iter().position(|p| p.name == name).map(|i| ParamId(i as u32))
     }
     pub fn coord_id(&self, name: &str) -> Option<CoordId> {
-        self.coords
-            .iter()
-            .position(|c| c.name == name)
-            .map(|i| CoordId(i as u32))
+        self.coords.iter().position(|c| c.name == name).map(|i| CoordId(i as u32))
     }
     /// Default parameter values, SI, in declaration order.
     pub fn param_values(&self) -> Vec<f64> {
@@ -524,9 +483,6 @@ impl Model {
     }
     /// The forward cyclic coordinate, if any.
     pub fn forward(&self) -> Option<CyclicId> {
-        self.cyclics
-            .iter()
-            .position(|c| c.forward)
-            .map(|i| CyclicId(i as u32))
+        self.cyclics.iter().position(|c| c.forward).map(|i| CyclicId(i as u32))
     }
 }

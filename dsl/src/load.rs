@@ -53,10 +53,7 @@ pub fn load(path: &Path) -> Result<Loaded, Rejected> {
             load_text(label, text, &|p| std::fs::read(p))
         }
         Err(e) => Err(Rejected {
-            diagnostics: vec![Diagnostic::error(
-                Span::new(0, 0, 0),
-                format!("cannot read `{label}`: {e}"),
-            )],
+            diagnostics: vec![Diagnostic::error(Span::new(0, 0, 0), format!("cannot read `{label}`: {e}"))],
             sources: vec![(label, String::new())],
         }),
     }
@@ -65,19 +62,14 @@ pub fn load(path: &Path) -> Result<Loaded, Rejected> {
 /// Parses and validates `text` as if it were the file `path_label` (includes and tables are
 /// read relative to its directory).
 pub fn load_source(path_label: &str, text: &str) -> Result<Loaded, Rejected> {
-    load_text(path_label.to_string(), text.to_string(), &|p| {
-        std::fs::read(p)
-    })
+    load_text(path_label.to_string(), text.to_string(), &|p| std::fs::read(p))
 }
 
 /// Text of the bytes (invalid sequences replaced) and the offset of the first invalid byte.
 fn decode(bytes: &[u8]) -> (String, Option<usize>) {
     match std::str::from_utf8(bytes) {
         Ok(s) => (s.to_string(), None),
-        Err(e) => (
-            String::from_utf8_lossy(bytes).into_owned(),
-            Some(e.valid_up_to()),
-        ),
+        Err(e) => (String::from_utf8_lossy(bytes).into_owned(), Some(e.valid_up_to())),
     }
 }
 
@@ -85,11 +77,8 @@ fn not_utf8(label: String, text: String, at: usize) -> Rejected {
     let end = text[at..].chars().next().map_or(at, |c| at + c.len_utf8());
     Rejected {
         diagnostics: vec![
-            Diagnostic::error(
-                Span::new(0, at, end),
-                format!("`{label}` is not valid UTF-8 text"),
-            )
-            .with_help("a .rail file must be UTF-8 encoded"),
+            Diagnostic::error(Span::new(0, at, end), format!("`{label}` is not valid UTF-8 text"))
+                .with_help("a .rail file must be UTF-8 encoded"),
         ],
         sources: vec![(label, text)],
     }
@@ -106,23 +95,12 @@ struct Loader<'a> {
 }
 
 fn load_text(label: String, text: String, read: &ReadFn<'_>) -> Result<Loaded, Rejected> {
-    let dir = Path::new(&label)
-        .parent()
-        .map(Path::to_path_buf)
-        .unwrap_or_default();
-    let mut l = Loader {
-        sources: vec![(label.clone(), text)],
-        dirs: vec![dir],
-        diags: Vec::new(),
-        read,
-    };
+    let dir = Path::new(&label).parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut l = Loader { sources: vec![(label.clone(), text)], dirs: vec![dir], diags: Vec::new(), read };
     let main = match crate::parse::parse(0, &l.sources[0].1) {
         Ok(f) => f,
         Err(d) => {
-            return Err(Rejected {
-                diagnostics: d,
-                sources: l.sources,
-            });
+            return Err(Rejected { diagnostics: d, sources: l.sources });
         }
     };
     // The include stack holds canonical paths; the main file's own path may not exist
@@ -130,12 +108,10 @@ fn load_text(label: String, text: String, read: &ReadFn<'_>) -> Result<Loaded, R
     let mut stack: Vec<PathBuf> = std::fs::canonicalize(&label).into_iter().collect();
     let items = l.expand(main.items, &mut stack);
     let Some(header) = main.model else {
-        let mut d = Diagnostic::error(Span::new(0, 0, 0), "this file has no `model` block").with_help("write `model NAME \"title\" { ... }` around the items; only an included file holds bare items");
+        let mut d = Diagnostic::error(Span::new(0, 0, 0), "this file has no `model` block")
+            .with_help("write `model NAME \"title\" { ... }` around the items; only an included file holds bare items");
         if let Some(first) = items.first() {
-            d.span = Span {
-                end: first.span().start,
-                ..first.span()
-            };
+            d.span = Span { end: first.span().start, ..first.span() };
         }
         l.diags.push(d);
         return Err(l.reject());
@@ -143,46 +119,27 @@ fn load_text(label: String, text: String, read: &ReadFn<'_>) -> Result<Loaded, R
     if l.diags.iter().any(Diagnostic::is_error) {
         return Err(l.reject());
     }
-    let sources: Vec<ir::SourceFile> = l
-        .sources
-        .iter()
-        .map(|(p, t)| ir::SourceFile {
-            path: p.clone(),
-            text: t.clone(),
-        })
-        .collect();
+    let sources: Vec<ir::SourceFile> =
+        l.sources.iter().map(|(p, t)| ir::SourceFile { path: p.clone(), text: t.clone() }).collect();
     let dirs = l.dirs.clone();
     let read_table = |span: Span, rel: &str| -> Result<Vec<(f64, f64)>, String> {
-        let path = dirs
-            .get(span.file as usize)
-            .map_or_else(|| PathBuf::from(rel), |d| d.join(rel));
+        let path = dirs.get(span.file as usize).map_or_else(|| PathBuf::from(rel), |d| d.join(rel));
         let bytes = read(&path).map_err(|e| format!("cannot read `{}`: {e}", path.display()))?;
-        let text = std::str::from_utf8(&bytes)
-            .map_err(|_| format!("`{}` is not valid UTF-8 text", path.display()))?;
+        let text = std::str::from_utf8(&bytes).map_err(|_| format!("`{}` is not valid UTF-8 text", path.display()))?;
         parse_csv(text).map_err(|m| format!("`{}`: {m}", path.display()))
     };
     let mut read_table = read_table;
     let (model, diags) = crate::validate::validate(&header, &items, sources, &mut read_table);
     match model {
-        Some(model) => Ok(Loaded {
-            model,
-            warnings: diags,
-        }),
-        None => Err(Rejected {
-            diagnostics: diags,
-            sources: l.sources,
-        }),
+        Some(model) => Ok(Loaded { model, warnings: diags }),
+        None => Err(Rejected { diagnostics: diags, sources: l.sources }),
     }
 }
 
 impl Loader<'_> {
     fn reject(mut self) -> Rejected {
-        self.diags
-            .sort_by(|a, b| (a.severity, a.span).cmp(&(b.severity, b.span)));
-        Rejected {
-            diagnostics: self.diags,
-            sources: self.sources,
-        }
+        self.diags.sort_by(|a, b| (a.severity, a.span).cmp(&(b.severity, b.span)));
+        Rejected { diagnostics: self.diags, sources: self.sources }
     }
 
     /// Replaces every `include` by the items of the included file, recursively.
@@ -210,10 +167,7 @@ impl Loader<'_> {
                     .iter()
                     .chain([&canonical])
                     .map(|p| {
-                        p.file_name().map_or_else(
-                            || p.display().to_string(),
-                            |n| n.to_string_lossy().into_owned(),
-                        )
+                        p.file_name().map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
                     })
                     .collect();
                 self.diags.push(
@@ -223,10 +177,8 @@ impl Loader<'_> {
                 continue;
             }
             if stack.len() >= MAX_INCLUDE_DEPTH {
-                self.diags.push(Diagnostic::error(
-                    path.span,
-                    format!("includes nested more than {MAX_INCLUDE_DEPTH} deep"),
-                ));
+                self.diags
+                    .push(Diagnostic::error(path.span, format!("includes nested more than {MAX_INCLUDE_DEPTH} deep")));
                 continue;
             }
             let bytes = match (self.read)(&canonical) {
@@ -242,12 +194,7 @@ impl Loader<'_> {
             let (text, bad) = decode(&bytes);
             let file = self.sources.len() as u32;
             self.sources.push((full.display().to_string(), text));
-            self.dirs.push(
-                canonical
-                    .parent()
-                    .map(Path::to_path_buf)
-                    .unwrap_or_default(),
-            );
+            self.dirs.push(canonical.parent().map(Path::to_path_buf).unwrap_or_default());
             if let Some(at) = bad {
                 let text = &self.sources[file as usize].1;
                 let end = text[at..].chars().next().map_or(at, |c| at + c.len_utf8());
@@ -266,11 +213,8 @@ impl Loader<'_> {
                 Ok(f) => {
                     if let Some(h) = &f.model {
                         self.diags.push(
-                            Diagnostic::error(
-                                h.span,
-                                "an included file holds items only, not a `model` block",
-                            )
-                            .with_label(path.span, "included here"),
+                            Diagnostic::error(h.span, "an included file holds items only, not a `model` block")
+                                .with_label(path.span, "included here"),
                         );
                         continue;
                     }
@@ -295,18 +239,12 @@ pub fn parse_csv(text: &str) -> Result<Vec<(f64, f64)>, String> {
             continue;
         }
         let cells: Vec<&str> = line.split([',', ';', '\t']).map(str::trim).collect();
-        let nums: Option<Vec<f64>> = cells
-            .iter()
-            .map(|c| c.parse::<f64>().ok().filter(|v| v.is_finite()))
-            .collect();
+        let nums: Option<Vec<f64>> = cells.iter().map(|c| c.parse::<f64>().ok().filter(|v| v.is_finite())).collect();
         match nums {
             Some(n) if n.len() == 2 => rows.push((n[0], n[1])),
             _ if rows.is_empty() && i == 0 => {} // header
             _ => {
-                return Err(format!(
-                    "line {}: expected two numbers `x, y`, found `{line}`",
-                    i + 1
-                ));
+                return Err(format!("line {}: expected two numbers `x, y`, found `{line}`", i + 1));
             }
         }
     }

@@ -126,18 +126,11 @@ pub fn parse(file: u32, text: &str) -> Result<File, Vec<Diagnostic>> {
         Ok(p) => p,
         Err(e) => return Err(vec![syntax_error(file, text, &e)]),
     };
-    let mut w = Walker {
-        file,
-        text,
-        errors: Vec::new(),
-    };
+    let mut w = Walker { file, text, errors: Vec::new() };
     let parsed = match pairs.next() {
         Some(p) => w.file(p),
         None => {
-            return Err(vec![Diagnostic::error(
-                Span::new(file, 0, 0),
-                "empty parse",
-            )]);
+            return Err(vec![Diagnostic::error(Span::new(file, 0, 0), "empty parse")]);
         }
     };
     if w.errors.is_empty() {
@@ -194,17 +187,12 @@ fn syntax_error(file: u32, text: &str, e: &pest::error::Error<Rule>) -> Diagnost
                 operators = true;
                 continue;
             }
-            let noise = token
-                .trim_matches(|c: char| c.is_whitespace() || c == '\u{feff}')
-                .is_empty()
+            let noise = token.trim_matches(|c: char| c.is_whitespace() || c == '\u{feff}').is_empty()
                 || token == "BUILTIN_RULE"
                 || token == "/*"
                 || token == "//"
                 || (token.contains("..") && token.len() > 2)
-                || (token.len() == 1
-                    && (token
-                        .chars()
-                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')));
+                || (token.len() == 1 && (token.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')));
             if !noise {
                 push(&mut wanted, format!("`{token}`"));
             }
@@ -285,8 +273,7 @@ fn found_token(text: &str, pos: usize) -> &str {
         return "";
     };
     let end = if c.is_ascii_alphanumeric() || c == '_' {
-        rest.find(|ch: char| !(ch.is_ascii_alphanumeric() || ch == '_' || ch == '.'))
-            .unwrap_or(rest.len())
+        rest.find(|ch: char| !(ch.is_ascii_alphanumeric() || ch == '_' || ch == '.')).unwrap_or(rest.len())
     } else {
         c.len_utf8()
     };
@@ -301,17 +288,19 @@ struct Walker<'t> {
 }
 
 impl<'t> Walker<'t> {
+    /// The span of a pair, without the whitespace pest may leave at its end (a failed optional
+    /// part after it still consumed the whitespace before it).
     fn span(&self, p: &Pair<'_, Rule>) -> Span {
         let s = p.as_span();
-        Span::new(self.file, s.start(), s.end())
+        let trimmed = self.text[s.start()..s.end()].trim_end();
+        Span::new(self.file, s.start(), s.start() + trimmed.len())
     }
 
     fn ident(&self, p: Pair<'_, Rule>) -> Ident {
         match p.as_rule() {
-            Rule::ident | Rule::word | Rule::axis | Rule::rot_axis | Rule::law_keyword => Ident {
-                name: p.as_str().to_string(),
-                span: self.span(&p),
-            },
+            Rule::ident | Rule::word | Rule::axis | Rule::rot_axis | Rule::law_keyword => {
+                Ident { name: p.as_str().to_string(), span: self.span(&p) }
+            }
             r => unreachable!("Walker::ident on {r:?}"),
         }
     }
@@ -320,10 +309,7 @@ impl<'t> Walker<'t> {
         match p.as_rule() {
             Rule::string => {
                 let span = self.span(&p);
-                let value = p
-                    .into_inner()
-                    .next()
-                    .map_or(String::new(), |i| i.as_str().to_string());
+                let value = p.into_inner().next().map_or(String::new(), |i| i.as_str().to_string());
                 StrLit { value, span }
             }
             r => unreachable!("Walker::string on {r:?}"),
@@ -371,10 +357,8 @@ impl<'t> Walker<'t> {
                             match self.item(c) {
                                 Some(item) => items.push(item),
                                 None if self.errors.len() == before => {
-                                    self.errors.push(Diagnostic::error(
-                                        span,
-                                        "internal error: could not read this item",
-                                    ));
+                                    self.errors
+                                        .push(Diagnostic::error(span, "internal error: could not read this item"));
                                 }
                                 None => {}
                             }
@@ -407,10 +391,8 @@ impl<'t> Walker<'t> {
                             match self.item(c) {
                                 Some(item) => items.push(item),
                                 None if self.errors.len() == before => {
-                                    self.errors.push(Diagnostic::error(
-                                        span,
-                                        "internal error: could not read this item",
-                                    ));
+                                    self.errors
+                                        .push(Diagnostic::error(span, "internal error: could not read this item"));
                                 }
                                 None => {}
                             }
@@ -419,15 +401,7 @@ impl<'t> Walker<'t> {
                     }
                 }
                 let name = name.unwrap_or_else(|| unreachable!("Walker::model without a name"));
-                (
-                    ModelHeader {
-                        name,
-                        title,
-                        doc,
-                        span,
-                    },
-                    items,
-                )
+                (ModelHeader { name, title, doc, span }, items)
             }
             r => unreachable!("Walker::model on {r:?}"),
         }
@@ -436,17 +410,11 @@ impl<'t> Walker<'t> {
     fn item(&mut self, p: Pair<'_, Rule>) -> Option<Item> {
         match p.as_rule() {
             Rule::item => {
-                let c = p
-                    .into_inner()
-                    .next()
-                    .unwrap_or_else(|| unreachable!("Walker::item empty"));
+                let c = p.into_inner().next().unwrap_or_else(|| unreachable!("Walker::item empty"));
                 let span = self.span(&c);
                 Some(match c.as_rule() {
                     Rule::include => {
-                        let s = c
-                            .into_inner()
-                            .next()
-                            .unwrap_or_else(|| unreachable!("include without path"));
+                        let s = c.into_inner().next().unwrap_or_else(|| unreachable!("include without path"));
                         Item::Include(self.string(s), span)
                     }
                     Rule::param | Rule::speed => Item::Param(self.param(c)?),
@@ -491,14 +459,7 @@ impl<'t> Walker<'t> {
                     Some(b) => Some(self.bounds(b)?),
                     None => None,
                 };
-                Some(ParamDecl {
-                    is_speed,
-                    name,
-                    value,
-                    bounds,
-                    doc,
-                    span,
-                })
+                Some(ParamDecl { is_speed, name, value, bounds, doc, span })
             }
             r => unreachable!("Walker::param on {r:?}"),
         }
@@ -524,12 +485,7 @@ impl<'t> Walker<'t> {
                 let mut it = p.into_inner();
                 let name = self.ident(it.next()?);
                 let value = self.expr(it.next()?)?;
-                Some(LetDecl {
-                    name,
-                    value,
-                    doc,
-                    span,
-                })
+                Some(LetDecl { name, value, doc, span })
             }
             r => unreachable!("Walker::let_item on {r:?}"),
         }
@@ -543,12 +499,7 @@ impl<'t> Walker<'t> {
                 let mut it = p.into_inner();
                 let name = self.ident(it.next()?);
                 let unit = self.unit(it.next()?)?;
-                Some(CoordDecl {
-                    name,
-                    unit,
-                    doc,
-                    span,
-                })
+                Some(CoordDecl { name, unit, doc, span })
             }
             r => unreachable!("Walker::coord on {r:?}"),
         }
@@ -570,14 +521,7 @@ impl<'t> Walker<'t> {
                         r => unreachable!("Walker::cyclic child {r:?}"),
                     }
                 }
-                Some(CyclicDecl {
-                    name,
-                    unit,
-                    rate,
-                    forward,
-                    doc,
-                    span,
-                })
+                Some(CyclicDecl { name, unit, rate, forward, doc, span })
             }
             r => unreachable!("Walker::cyclic on {r:?}"),
         }
@@ -595,11 +539,7 @@ impl<'t> Walker<'t> {
                         entries.push(entry);
                     }
                 }
-                Some(BodyDecl {
-                    name,
-                    entries,
-                    span,
-                })
+                Some(BodyDecl { name, entries, span })
             }
             r => unreachable!("Walker::body on {r:?}"),
         }
@@ -612,13 +552,8 @@ impl<'t> Walker<'t> {
                 let span = self.span(&c);
                 match c.as_rule() {
                     Rule::mass => Some(BodyEntry::Mass(self.expr(c.into_inner().next()?)?, span)),
-                    Rule::inertia => {
-                        Some(BodyEntry::Inertia(self.args(c.into_inner().next()?)?, span))
-                    }
-                    Rule::position => Some(BodyEntry::Position(
-                        self.vector(c.into_inner().next()?)?,
-                        span,
-                    )),
+                    Rule::inertia => Some(BodyEntry::Inertia(self.args(c.into_inner().next()?)?, span)),
+                    Rule::position => Some(BodyEntry::Position(self.vector(c.into_inner().next()?)?, span)),
                     Rule::rotation => {
                         let mut rots = Vec::new();
                         for r in c.into_inner() {
@@ -641,12 +576,7 @@ impl<'t> Walker<'t> {
                 let axis = self.ident(it.next()?);
                 let angle = self.expr(it.next()?)?;
                 let frame = it.next().map(|f| self.ident(f));
-                Some(Rot {
-                    axis,
-                    angle,
-                    frame,
-                    span,
-                })
+                Some(Rot { axis, angle, frame, span })
             }
             r => unreachable!("Walker::rot on {r:?}"),
         }
@@ -673,15 +603,7 @@ impl<'t> Walker<'t> {
                         r => unreachable!("Walker::element child {r:?}"),
                     }
                 }
-                Some(ElementDecl {
-                    kind,
-                    name,
-                    a,
-                    b,
-                    along,
-                    law: law?,
-                    span,
-                })
+                Some(ElementDecl { kind, name, a, b, along, law: law?, span })
             }
             r => unreachable!("Walker::element on {r:?}"),
         }
@@ -707,11 +629,7 @@ impl<'t> Walker<'t> {
                     Some(v) => Some(self.vector(v)?),
                     None => None,
                 };
-                Some(Point {
-                    frame,
-                    offset,
-                    span,
-                })
+                Some(Point { frame, offset, span })
             }
             r => unreachable!("Walker::point on {r:?}"),
         }
@@ -727,17 +645,10 @@ impl<'t> Walker<'t> {
                         let keyword = self.ident(it.next()?);
                         let v = it.next()?;
                         match v.as_rule() {
-                            Rule::expr => Some(Law::Scalar {
-                                keyword,
-                                value: self.expr(v)?,
-                            }),
+                            Rule::expr => Some(Law::Scalar { keyword, value: self.expr(v)? }),
                             Rule::args => {
                                 let span = self.span(&v);
-                                Some(Law::Components {
-                                    keyword,
-                                    args: self.args(v)?,
-                                    span,
-                                })
+                                Some(Law::Components { keyword, args: self.args(v)?, span })
                             }
                             r => unreachable!("Walker::law coefficient {r:?}"),
                         }
@@ -746,10 +657,7 @@ impl<'t> Walker<'t> {
                         let f = c.into_inner().next()?;
                         let span = self.span(&f);
                         match f.as_rule() {
-                            Rule::deadband => Some(Law::DeadBand {
-                                args: self.args(f.into_inner().next()?)?,
-                                span,
-                            }),
+                            Rule::deadband => Some(Law::DeadBand { args: self.args(f.into_inner().next()?)?, span }),
                             Rule::table => {
                                 let mut rows = Vec::new();
                                 for row in f.into_inner() {
@@ -782,11 +690,7 @@ impl<'t> Walker<'t> {
                         entries.push(entry);
                     }
                 }
-                Some(WheelsetDecl {
-                    body,
-                    entries,
-                    span,
-                })
+                Some(WheelsetDecl { body, entries, span })
             }
             r => unreachable!("Walker::wheelset on {r:?}"),
         }
@@ -806,14 +710,12 @@ impl<'t> Walker<'t> {
                     Rule::profile => {
                         let prof = it.next()?;
                         match prof.as_rule() {
-                            Rule::profile_cone => WheelsetEntry::ProfileCone(
-                                self.expr(prof.into_inner().next()?)?,
-                                span,
-                            ),
-                            Rule::profile_table => WheelsetEntry::ProfileTable(
-                                self.string(prof.into_inner().next()?),
-                                span,
-                            ),
+                            Rule::profile_cone => {
+                                WheelsetEntry::ProfileCone(self.expr(prof.into_inner().next()?)?, span)
+                            }
+                            Rule::profile_table => {
+                                WheelsetEntry::ProfileTable(self.string(prof.into_inner().next()?), span)
+                            }
                             r => unreachable!("Walker::wheelset_entry profile {r:?}"),
                         }
                     }
@@ -844,17 +746,10 @@ impl<'t> Walker<'t> {
                 let sspan = self.span(&sig);
                 let signal = match sig.as_rule() {
                     Rule::signal_sine => Signal::Sine(self.args(sig.into_inner().next()?)?, sspan),
-                    Rule::signal_samples => {
-                        Signal::Samples(self.string(sig.into_inner().next()?), sspan)
-                    }
+                    Rule::signal_samples => Signal::Samples(self.string(sig.into_inner().next()?), sspan),
                     r => unreachable!("Walker::input signal {r:?}"),
                 };
-                Some(InputDecl {
-                    name,
-                    kind,
-                    signal,
-                    span,
-                })
+                Some(InputDecl { name, kind, signal, span })
             }
             r => unreachable!("Walker::input on {r:?}"),
         }
@@ -877,12 +772,7 @@ impl<'t> Walker<'t> {
                 }
                 let a = a.unwrap_or_else(|| unreachable!("mirror pair without names"));
                 let b = b.unwrap_or_else(|| unreachable!("mirror pair without second name"));
-                MirrorPair {
-                    a,
-                    b,
-                    negated,
-                    span,
-                }
+                MirrorPair { a, b, negated, span }
             }
             r => unreachable!("Walker::mirror_pair on {r:?}"),
         }
@@ -900,17 +790,9 @@ impl<'t> Walker<'t> {
                             let mut it = c.into_inner();
                             let name = self.ident(it.next()?);
                             let value = self.expr(it.next()?)?;
-                            out.push(Arg {
-                                name: Some(name),
-                                value,
-                                span,
-                            });
+                            out.push(Arg { name: Some(name), value, span });
                         }
-                        Rule::expr => out.push(Arg {
-                            name: None,
-                            value: self.expr(c)?,
-                            span,
-                        }),
+                        Rule::expr => out.push(Arg { name: None, value: self.expr(c)?, span }),
                         r => unreachable!("Walker::args child {r:?}"),
                     }
                 }
@@ -951,21 +833,14 @@ impl<'t> Walker<'t> {
                                     Ok(k) if k.abs() <= 12 => k,
                                     _ => {
                                         let s = self.span(&e);
-                                        self.errors.push(Diagnostic::error(
-                                            s,
-                                            "unit exponent out of range (at most 12)",
-                                        ));
+                                        self.errors
+                                            .push(Diagnostic::error(s, "unit exponent out of range (at most 12)"));
                                         return None;
                                     }
                                 },
                                 None => 1,
                             };
-                            factors.push(UnitFactor {
-                                divide,
-                                name,
-                                exponent,
-                                span: fspan,
-                            });
+                            factors.push(UnitFactor { divide, name, exponent, span: fspan });
                         }
                         r => unreachable!("Walker::unit child {r:?}"),
                     }
@@ -984,25 +859,12 @@ impl<'t> Walker<'t> {
 
     fn binary(&mut self, op: BinOp, a: (Expr, usize), b: (Expr, usize)) -> Option<(Expr, usize)> {
         let depth = a.1.max(b.1) + 1;
-        let span = Span {
-            file: self.file,
-            start: a.0.span.start,
-            end: b.0.span.end,
-        };
+        let span = Span { file: self.file, start: a.0.span.start, end: b.0.span.end };
         if depth > MAX_EXPR_DEPTH {
-            self.errors.push(Diagnostic::error(
-                span,
-                format!("expression nested more than {MAX_EXPR_DEPTH} deep"),
-            ));
+            self.errors.push(Diagnostic::error(span, format!("expression nested more than {MAX_EXPR_DEPTH} deep")));
             return None;
         }
-        Some((
-            Expr {
-                kind: ExprKind::Binary(op, Box::new(a.0), Box::new(b.0)),
-                span,
-            },
-            depth,
-        ))
+        Some((Expr { kind: ExprKind::Binary(op, Box::new(a.0), Box::new(b.0)), span }, depth))
     }
 
     fn expr_d(&mut self, p: Pair<'_, Rule>) -> Option<(Expr, usize)> {
@@ -1043,10 +905,7 @@ impl<'t> Walker<'t> {
                         ));
                         return None;
                     }
-                    e = Expr {
-                        kind: ExprKind::Neg(Box::new(e)),
-                        span,
-                    };
+                    e = Expr { kind: ExprKind::Neg(Box::new(e)), span };
                 }
                 Some((e, depth))
             }
@@ -1066,15 +925,8 @@ impl<'t> Walker<'t> {
                             let mut a = self.expr_d(c)?;
                             for _ in 0..negs {
                                 a.1 += 1;
-                                let span = Span {
-                                    file: self.file,
-                                    start: start as u32,
-                                    end: a.0.span.end,
-                                };
-                                a.0 = Expr {
-                                    kind: ExprKind::Neg(Box::new(a.0)),
-                                    span,
-                                };
+                                let span = Span { file: self.file, start: start as u32, end: a.0.span.end };
+                                a.0 = Expr { kind: ExprKind::Neg(Box::new(a.0)), span };
                             }
                             negs = 0;
                             operands.push((start, a));
@@ -1100,13 +952,7 @@ impl<'t> Walker<'t> {
             Rule::name => {
                 let span = self.span(&p);
                 let id = self.ident(p.into_inner().next()?);
-                Some((
-                    Expr {
-                        kind: ExprKind::Name(id),
-                        span,
-                    },
-                    1,
-                ))
+                Some((Expr { kind: ExprKind::Name(id), span }, 1))
             }
             Rule::call => {
                 let span = self.span(&p);
@@ -1114,19 +960,11 @@ impl<'t> Walker<'t> {
                 let f = self.ident(it.next()?);
                 let (arg, depth) = self.expr_d(it.next()?)?;
                 if depth + 1 > MAX_EXPR_DEPTH {
-                    self.errors.push(Diagnostic::error(
-                        span,
-                        format!("expression nested more than {MAX_EXPR_DEPTH} deep"),
-                    ));
+                    self.errors
+                        .push(Diagnostic::error(span, format!("expression nested more than {MAX_EXPR_DEPTH} deep")));
                     return None;
                 }
-                Some((
-                    Expr {
-                        kind: ExprKind::Call(f, Box::new(arg)),
-                        span,
-                    },
-                    depth + 1,
-                ))
+                Some((Expr { kind: ExprKind::Call(f, Box::new(arg)), span }, depth + 1))
             }
             Rule::quantity => {
                 let span = self.span(&p);
@@ -1135,8 +973,7 @@ impl<'t> Walker<'t> {
                 let value = match num.as_str().parse::<f64>() {
                     Ok(v) if v.is_finite() => v,
                     _ => {
-                        self.errors
-                            .push(Diagnostic::error(self.span(&num), "number out of range"));
+                        self.errors.push(Diagnostic::error(self.span(&num), "number out of range"));
                         return None;
                     }
                 };
@@ -1144,13 +981,7 @@ impl<'t> Walker<'t> {
                     Some(u) => Some(self.unit(u)?),
                     None => None,
                 };
-                Some((
-                    Expr {
-                        kind: ExprKind::Number { value, unit },
-                        span,
-                    },
-                    1,
-                ))
+                Some((Expr { kind: ExprKind::Number { value, unit }, span }, 1))
             }
             r => unreachable!("Walker::expr_d on {r:?}"),
         }

@@ -37,10 +37,7 @@ pub const UNITS: &[(&str, f64, Dim)] = &[
 
 /// SI factor and dimension of one unit name, e.g. `unit("kN") == Some((1000.0, Dim::FORCE))`.
 pub fn unit(name: &str) -> Option<(f64, Dim)> {
-    UNITS
-        .iter()
-        .find(|(n, _, _)| *n == name)
-        .map(|&(_, f, d)| (f, d))
+    UNITS.iter().find(|(n, _, _)| *n == name).map(|&(_, f, d)| (f, d))
 }
 
 /// `d^k` without overflow.
@@ -53,11 +50,7 @@ pub fn dim_pow(d: Dim, k: i32) -> Option<Dim> {
 pub fn dim_combine(a: Dim, b: Dim, divide: bool) -> Option<Dim> {
     let s = if divide { -1 } else { 1 };
     let c = |x: i8, y: i8| x.checked_add(y.checked_mul(s)?);
-    Some(Dim::new(
-        c(a.mass, b.mass)?,
-        c(a.length, b.length)?,
-        c(a.time, b.time)?,
-    ))
+    Some(Dim::new(c(a.mass, b.mass)?, c(a.length, b.length)?, c(a.time, b.time)?))
 }
 
 /// Parses a compound unit written as in the language (`kN/mm`, `kg*m^2`, `N*s/m`, `s^-2`)
@@ -100,8 +93,7 @@ pub fn resolve(u: &ast::Unit) -> Result<(f64, Dim), Diagnostic> {
     for f in &u.factors {
         let Some((fac, d)) = unit(&f.name.name) else {
             let names: Vec<&str> = UNITS.iter().map(|u| u.0).collect();
-            let mut diag =
-                Diagnostic::error(f.name.span, format!("unknown unit `{}`", f.name.name));
+            let mut diag = Diagnostic::error(f.name.span, format!("unknown unit `{}`", f.name.name));
             diag = match crate::validate::closest(&f.name.name, names.iter().copied()) {
                 Some(s) => diag.with_help(format!(
                     "did you mean `{s}`? (to multiply a quantity by a name, write `(2 m) * {}`)",

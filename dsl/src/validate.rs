@@ -90,6 +90,7 @@ struct Validator<'a, 'r> {
     params: Vec<ir::Param>,
     param_used: Vec<bool>,
     param_spans: Vec<Span>,
+    param_name_spans: Vec<Span>,
     lets: Vec<LetInfo>,
     coords: Vec<ir::Coord>,
     cyclics: Vec<ir::Cyclic>,
@@ -99,15 +100,8 @@ struct Validator<'a, 'r> {
 }
 
 const FUNCTIONS: [&str; 7] = ["sin", "cos", "tan", "sqrt", "exp", "ln", "abs"];
-const CREEP_LAWS: [&str; 7] = [
-    "linear",
-    "kalker",
-    "dry_friction",
-    "saturating",
-    "polach",
-    "shen_hedrick_elkins",
-    "vermeulen_johnson",
-];
+const CREEP_LAWS: [&str; 7] =
+    ["linear", "kalker", "dry_friction", "saturating", "polach", "shen_hedrick_elkins", "vermeulen_johnson"];
 
 /// Validates a model: `header` is the main file's `model` block, `items` all items in order
 /// with includes spliced in.
@@ -123,6 +117,7 @@ pub fn validate(
         params: Vec::new(),
         param_used: Vec::new(),
         param_spans: Vec::new(),
+        param_name_spans: Vec::new(),
         lets: Vec::new(),
         coords: Vec::new(),
         cyclics: Vec::new(),
@@ -133,11 +128,7 @@ pub fn validate(
     let model = v.model(header, items, sources);
     let mut diags = v.diags;
     diags.sort_by(|a, b| (a.severity, a.span).cmp(&(b.severity, b.span)));
-    if diags.iter().any(Diagnostic::is_error) {
-        (None, diags)
-    } else {
-        (model, diags)
-    }
+    if diags.iter().any(Diagnostic::is_error) { (None, diags) } else { (model, diags) }
 }
 
 fn contains_coords(e: &Expr) -> bool {
@@ -164,11 +155,7 @@ fn contains_params(e: &Expr) -> bool {
 
 /// Formats an SI value with its dimension for messages.
 fn show(value: f64, d: Dim) -> String {
-    if d.is_none() {
-        format!("{value}")
-    } else {
-        format!("{value} {d}")
-    }
+    if d.is_none() { format!("{value}") } else { format!("{value} {d}") }
 }
 
 impl Validator<'_, '_> {
@@ -179,11 +166,8 @@ impl Validator<'_, '_> {
     }
 
     fn duplicate(&mut self, what: &str, name: &ast::Ident, first: Span) {
-        let d = Diagnostic::error(
-            name.span,
-            format!("{what} `{}` is declared twice", name.name),
-        )
-        .with_label(first, "first declared here");
+        let d = Diagnostic::error(name.span, format!("{what} `{}` is declared twice", name.name))
+            .with_label(first, "first declared here");
         self.diags.push(d);
     }
 
@@ -205,10 +189,7 @@ impl Validator<'_, '_> {
             if name.name == "pi" || name.name == "g" {
                 let d = Diagnostic::error(
                     name.span,
-                    format!(
-                        "`{}` is a built-in constant and cannot be declared",
-                        name.name
-                    ),
+                    format!("`{}` is a built-in constant and cannot be declared", name.name),
                 );
                 self.diags.push(d);
                 continue;
@@ -218,14 +199,7 @@ impl Validator<'_, '_> {
                 self.duplicate("name", name, first);
                 continue;
             }
-            self.values.insert(
-                name.name.clone(),
-                Decl {
-                    value,
-                    span: name.span,
-                    order,
-                },
-            );
+            self.values.insert(name.name.clone(), Decl { value, span: name.span, order });
         }
 
         // Pass 2: declarations in order (params may use earlier params).
@@ -237,11 +211,8 @@ impl Validator<'_, '_> {
                         if p.is_speed {
                             match speed {
                                 Some((_, first)) => {
-                                    let d = Diagnostic::error(
-                                        p.name.span,
-                                        "a model has at most one `speed`",
-                                    )
-                                    .with_label(first, "first declared here");
+                                    let d = Diagnostic::error(p.name.span, "a model has at most one `speed`")
+                                        .with_label(first, "first declared here");
                                     self.diags.push(d);
                                 }
                                 None => speed = Some((id, p.name.span)),
@@ -268,14 +239,12 @@ impl Validator<'_, '_> {
                 }
                 if let Some(body) = self.body(b) {
                     let id = ir::BodyId(self.bodies.len() as u32);
-                    self.body_index
-                        .insert(b.name.name.clone(), (id, b.name.span));
+                    self.body_index.insert(b.name.name.clone(), (id, b.name.span));
                     self.bodies.push(body);
                     body_spans.push(b.span);
                 } else {
                     // Keep the name known so elements on it do not also report "unknown body".
-                    self.body_index
-                        .insert(b.name.name.clone(), (ir::BodyId(u32::MAX), b.name.span));
+                    self.body_index.insert(b.name.name.clone(), (ir::BodyId(u32::MAX), b.name.span));
                 }
             }
         }
@@ -348,17 +317,11 @@ impl Validator<'_, '_> {
                 }
                 ast::Item::Mirror(pairs, _) => {
                     for p in pairs {
-                        if let (Some(a), Some(b)) =
-                            (self.mirror_coord(&p.a), self.mirror_coord(&p.b))
-                        {
+                        if let (Some(a), Some(b)) = (self.mirror_coord(&p.a), self.mirror_coord(&p.b)) {
                             if a == b {
                                 self.error(p.span, "a mirror pair needs two different coordinates");
                             }
-                            mirror.push(ir::MirrorPair {
-                                a,
-                                b,
-                                sign: if p.negated { -1 } else { 1 },
-                            });
+                            mirror.push(ir::MirrorPair { a, b, sign: if p.negated { -1 } else { 1 } });
                         }
                     }
                 }
@@ -367,22 +330,12 @@ impl Validator<'_, '_> {
         }
 
         if self.bodies.is_empty() && !items.iter().any(|i| matches!(i, ast::Item::Body(_))) {
+            self.error(header.name.span, format!("model `{}` is empty: it declares no bodies", header.name.name))
+                .help = Some("add a `body NAME { mass .. inertia (..) position (..) }`".into());
+        } else if self.coords.is_empty() && !items.iter().any(|i| matches!(i, ast::Item::Coord(_))) {
             self.error(
                 header.name.span,
-                format!(
-                    "model `{}` is empty: it declares no bodies",
-                    header.name.name
-                ),
-            )
-            .help = Some("add a `body NAME { mass .. inertia (..) position (..) }`".into());
-        } else if self.coords.is_empty() && !items.iter().any(|i| matches!(i, ast::Item::Coord(_)))
-        {
-            self.error(
-                header.name.span,
-                format!(
-                    "model `{}` has no coordinates: nothing can move",
-                    header.name.name
-                ),
+                format!("model `{}` has no coordinates: nothing can move", header.name.name),
             )
             .help = Some("declare the unknowns with `coord NAME : m` or `coord NAME : rad`".into());
         }
@@ -390,7 +343,7 @@ impl Validator<'_, '_> {
         for (i, used) in self.param_used.iter().enumerate() {
             if !used && !self.params[i].is_speed {
                 let name = self.params[i].name.clone();
-                let span = self.param_spans[i];
+                let span = self.param_name_spans[i];
                 self.diags.push(
                     Diagnostic::warning(span, format!("parameter `{name}` is never used"))
                         .with_help("remove it, or use it in an expression"),
@@ -399,8 +352,7 @@ impl Validator<'_, '_> {
         }
         for l in &self.lets {
             if !l.used && l.expr.is_some() {
-                self.diags
-                    .push(Diagnostic::warning(l.span, "this `let` is never used"));
+                self.diags.push(Diagnostic::warning(l.span, "this `let` is never used"));
             }
         }
 
@@ -414,13 +366,7 @@ impl Validator<'_, '_> {
             coords: self.coord_spans(items),
             cyclics: items
                 .iter()
-                .filter_map(|i| {
-                    if let ast::Item::Cyclic(c) = i {
-                        Some(c.span)
-                    } else {
-                        None
-                    }
-                })
+                .filter_map(|i| if let ast::Item::Cyclic(c) = i { Some(c.span) } else { None })
                 .collect(),
             bodies: body_spans,
             elements: element_spans,
@@ -430,10 +376,7 @@ impl Validator<'_, '_> {
         };
         Some(ir::Model {
             name: header.name.name.clone(),
-            title: header
-                .title
-                .as_ref()
-                .map_or(String::new(), |t| t.value.clone()),
+            title: header.title.as_ref().map_or(String::new(), |t| t.value.clone()),
             params,
             speed: speed.map(|s| s.0),
             coords: std::mem::take(&mut self.coords),
@@ -450,25 +393,14 @@ impl Validator<'_, '_> {
     }
 
     fn coord_spans(&self, items: &[ast::Item]) -> Vec<Span> {
-        items
-            .iter()
-            .filter_map(|i| {
-                if let ast::Item::Coord(c) = i {
-                    Some(c.span)
-                } else {
-                    None
-                }
-            })
-            .collect()
+        items.iter().filter_map(|i| if let ast::Item::Coord(c) = i { Some(c.span) } else { None }).collect()
     }
 
     // ---- declarations ------------------------------------------------------------------------
 
     /// The declaration of `name`, if it is the one this item made (not a rejected duplicate).
     fn owns(&self, name: &ast::Ident) -> bool {
-        self.values
-            .get(&name.name)
-            .is_some_and(|d| d.span == name.span)
+        self.values.get(&name.name).is_some_and(|d| d.span == name.span)
     }
 
     fn param(&mut self, p: &ast::ParamDecl, order: usize) -> Option<ir::ParamId> {
@@ -486,25 +418,13 @@ impl Validator<'_, '_> {
         let what = if p.is_speed { "speed" } else { "parameter" };
         let mut dim = dim.unwrap_or(Dim::NONE);
         if p.is_speed && dim != Dim::VELOCITY {
-            self.error(
-                p.value.span,
-                format!(
-                    "the speed must be a velocity (m/s), found {}",
-                    describe(dim)
-                ),
-            );
+            self.error(p.value.span, format!("the speed must be a velocity (m/s), found {}", describe(dim)));
             dim = Dim::VELOCITY;
         }
         let values = self.param_values();
         let v = value_expr.eval_params(&values);
         if !v.is_finite() {
-            self.error(
-                p.value.span,
-                format!(
-                    "the value of {what} `{}` is not a finite number",
-                    p.name.name
-                ),
-            );
+            self.error(p.value.span, format!("the value of {what} `{}` is not a finite number", p.name.name));
             return None;
         }
         let mut ir_bounds = None;
@@ -516,12 +436,7 @@ impl Validator<'_, '_> {
                         if d != dim {
                             self.error(
                                 e.span,
-                                format!(
-                                    "bound of `{}` must be {}, found {}",
-                                    p.name.name,
-                                    describe(dim),
-                                    describe(d)
-                                ),
+                                format!("bound of `{}` must be {}, found {}", p.name.name, describe(dim), describe(d)),
                             );
                             ok = false;
                         }
@@ -573,6 +488,7 @@ impl Validator<'_, '_> {
         });
         self.param_used.push(false);
         self.param_spans.push(p.span);
+        self.param_name_spans.push(p.name.span);
         if let Some(d) = self.values.get_mut(&p.name.name) {
             d.value = Value::Param(id);
         }
@@ -589,11 +505,7 @@ impl Validator<'_, '_> {
             return;
         }
         let idx = self.lets.len();
-        self.lets.push(LetInfo {
-            expr: e,
-            used: false,
-            span: l.span,
-        });
+        self.lets.push(LetInfo { expr: e, used: false, span: l.name.span });
         if let Some(d) = self.values.get_mut(&l.name.name) {
             d.value = Value::Let(idx);
         }
@@ -608,14 +520,8 @@ impl Validator<'_, '_> {
             }
         };
         if factor != 1.0 || !(dim == Dim::LENGTH || dim == Dim::NONE) {
-            self.error(
-                u.span,
-                format!(
-                    "the unit of a {what} must be `m` or `rad`, found `{}`",
-                    u.text()
-                ),
-            )
-            .help = Some("coordinates are kept in SI: lengths in m, angles in rad".into());
+            self.error(u.span, format!("the unit of a {what} must be `m` or `rad`, found `{}`", u.text())).help =
+                Some("coordinates are kept in SI: lengths in m, angles in rad".into());
             return None;
         }
         Some(dim)
@@ -629,12 +535,7 @@ impl Validator<'_, '_> {
             return;
         }
         let id = ir::CoordId(self.coords.len() as u32);
-        self.coords.push(ir::Coord {
-            name: c.name.name.clone(),
-            dim,
-            unit: c.unit.text(),
-            doc: c.doc.clone(),
-        });
+        self.coords.push(ir::Coord { name: c.name.name.clone(), dim, unit: c.unit.text(), doc: c.doc.clone() });
         if let Some(d) = self.values.get_mut(&c.name.name) {
             d.value = Value::Coord(id);
         }
@@ -649,24 +550,15 @@ impl Validator<'_, '_> {
             None => None,
         };
         let Some(rate_ast) = &c.rate else {
-            self.error(
-                c.name.span,
-                format!("cyclic coordinate `{}` has no rate", c.name.name),
-            )
-            .help = Some(format!(
-                "give its steady velocity: `cyclic {} : m rate V`",
-                c.name.name
-            ));
+            self.error(c.name.span, format!("cyclic coordinate `{}` has no rate", c.name.name)).help =
+                Some(format!("give its steady velocity: `cyclic {} : m rate V`", c.name.name));
             return;
         };
         let Some((rate, rate_dim)) = self.expr(rate_ast, Scope::Any) else {
             return;
         };
         if contains_coords(&rate) {
-            self.error(
-                rate_ast.span,
-                "the rate of a cyclic coordinate must be made of parameters only",
-            );
+            self.error(rate_ast.span, "the rate of a cyclic coordinate must be made of parameters only");
             return;
         }
         let dim = match (unit_dim, rate_dim) {
@@ -675,12 +567,7 @@ impl Validator<'_, '_> {
                 if r != want {
                     self.error(
                         rate_ast.span,
-                        format!(
-                            "the rate of `{}` must be {}, found {}",
-                            c.name.name,
-                            describe(want),
-                            describe(r)
-                        ),
+                        format!("the rate of `{}` must be {}, found {}", c.name.name, describe(want), describe(r)),
                     );
                     return;
                 }
@@ -692,11 +579,7 @@ impl Validator<'_, '_> {
                 if !(d == Dim::LENGTH || d == Dim::NONE) {
                     self.error(
                         rate_ast.span,
-                        format!(
-                            "the rate of `{}` must be m/s or rad/s, found {}",
-                            c.name.name,
-                            describe(r)
-                        ),
+                        format!("the rate of `{}` must be m/s or rad/s, found {}", c.name.name, describe(r)),
                     );
                     return;
                 }
@@ -710,11 +593,7 @@ impl Validator<'_, '_> {
         let id = ir::CyclicId(self.cyclics.len() as u32);
         let unit = c.unit.as_ref().map_or_else(
             || {
-                if dim == Dim::LENGTH {
-                    "m".to_string()
-                } else {
-                    "rad".to_string()
-                }
+                if dim == Dim::LENGTH { "m".to_string() } else { "rad".to_string() }
             },
             |u| u.text(),
         );
@@ -733,16 +612,8 @@ impl Validator<'_, '_> {
 
     /// At most one `forward`; without one, the only cyclic coordinate of unit m is forward.
     fn choose_forward(&mut self, items: &[ast::Item]) {
-        let marked: Vec<Span> = items
-            .iter()
-            .filter_map(|i| {
-                if let ast::Item::Cyclic(c) = i {
-                    c.forward
-                } else {
-                    None
-                }
-            })
-            .collect();
+        let marked: Vec<Span> =
+            items.iter().filter_map(|i| if let ast::Item::Cyclic(c) = i { c.forward } else { None }).collect();
         if marked.len() > 1 {
             let d = Diagnostic::error(marked[1], "only one cyclic coordinate can be `forward`")
                 .with_label(marked[0], "first marked here");
@@ -750,13 +621,8 @@ impl Validator<'_, '_> {
             return;
         }
         if marked.is_empty() {
-            let lengths: Vec<usize> = self
-                .cyclics
-                .iter()
-                .enumerate()
-                .filter(|(_, c)| c.dim == Dim::LENGTH)
-                .map(|(i, _)| i)
-                .collect();
+            let lengths: Vec<usize> =
+                self.cyclics.iter().enumerate().filter(|(_, c)| c.dim == Dim::LENGTH).map(|(i, _)| i).collect();
             if lengths.len() == 1 {
                 self.cyclics[lengths[0]].forward = true;
             }
@@ -793,14 +659,9 @@ impl Validator<'_, '_> {
             Scope::Any => false,
         };
         if too_late {
-            let d = Diagnostic::error(
-                id.span,
-                format!("`{}` is used before its declaration", id.name),
-            )
-            .with_label(decl.span, "declared here");
-            self.diags.push(
-                d.with_help("parameter and `let` values may use only names declared above them"),
-            );
+            let d = Diagnostic::error(id.span, format!("`{}` is used before its declaration", id.name))
+                .with_label(decl.span, "declared here");
+            self.diags.push(d.with_help("parameter and `let` values may use only names declared above them"));
             return None;
         }
         match decl.value {
@@ -814,25 +675,13 @@ impl Validator<'_, '_> {
                 self.lets[i].used = true;
                 let e = self.lets[i].expr.clone()?;
                 if matches!(scope, Scope::Constant { .. }) && contains_coords(&e.0) {
-                    self.error(
-                        id.span,
-                        format!(
-                            "`{}` depends on coordinates; a parameter must be constant",
-                            id.name
-                        ),
-                    );
+                    self.error(id.span, format!("`{}` depends on coordinates; a parameter must be constant", id.name));
                     return None;
                 }
                 Some(e)
             }
             Value::Coord(_) | Value::Cyclic(_) if matches!(scope, Scope::Constant { .. }) => {
-                self.error(
-                    id.span,
-                    format!(
-                        "`{}` is a coordinate; a parameter value must be constant",
-                        id.name
-                    ),
-                );
+                self.error(id.span, format!("`{}` is a coordinate; a parameter value must be constant", id.name));
                 None
             }
             Value::Coord(c) if c.0 == u32::MAX => None,
@@ -851,7 +700,11 @@ impl Validator<'_, '_> {
                 None if *value == 0.0 => Some((Expr::Num(0.0), None)),
                 None => Some((Expr::Num(*value), Some(Dim::NONE))),
                 Some(u) => match units::resolve(u) {
-                    Ok((f, d)) => Some((Expr::Num(value * f), Some(d))),
+                    Ok((f, d)) if (value * f).is_finite() => Some((Expr::Num(value * f), Some(d))),
+                    Ok(_) => {
+                        self.error(e.span, "number out of range once converted to SI");
+                        None
+                    }
                     Err(d) => {
                         self.diags.push(d);
                         None
@@ -874,13 +727,10 @@ impl Validator<'_, '_> {
                     "ln" => ir::Func::Ln,
                     "abs" => ir::Func::Abs,
                     _ => {
-                        let mut d =
-                            Diagnostic::error(f.span, format!("unknown function `{}`", f.name));
+                        let mut d = Diagnostic::error(f.span, format!("unknown function `{}`", f.name));
                         d = match closest(&f.name, FUNCTIONS) {
                             Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                            None => {
-                                d.with_help(format!("the functions are {}", FUNCTIONS.join(", ")))
-                            }
+                            None => d.with_help(format!("the functions are {}", FUNCTIONS.join(", "))),
                         };
                         self.diags.push(d);
                         return None;
@@ -895,13 +745,7 @@ impl Validator<'_, '_> {
                             Some(Dim::new(d.mass / 2, d.length / 2, d.time / 2))
                         }
                         Some(d) => {
-                            self.error(
-                                a.span,
-                                format!(
-                                    "`sqrt` needs even dimension exponents, found {}",
-                                    describe(d)
-                                ),
-                            );
+                            self.error(a.span, format!("`sqrt` needs even dimension exponents, found {}", describe(d)));
                             return None;
                         }
                     },
@@ -934,11 +778,8 @@ impl Validator<'_, '_> {
                         let d = match (ld, rd) {
                             (Some(x), Some(y)) if x != y => {
                                 let verb = if *op == BinOp::Add { "add" } else { "subtract" };
-                                let msg = format!(
-                                    "dimension mismatch: cannot {verb} {} and {}",
-                                    describe(x),
-                                    describe(y)
-                                );
+                                let msg =
+                                    format!("dimension mismatch: cannot {verb} {} and {}", describe(x), describe(y));
                                 let diag = Diagnostic::error(e.span, msg)
                                     .with_label(a.span, describe(x))
                                     .with_label(b.span, describe(y));
@@ -948,11 +789,7 @@ impl Validator<'_, '_> {
                             (Some(x), _) => Some(x),
                             (None, y) => y,
                         };
-                        let ex = if *op == BinOp::Add {
-                            Expr::Add(bl, br)
-                        } else {
-                            Expr::Sub(bl, br)
-                        };
+                        let ex = if *op == BinOp::Add { Expr::Add(bl, br) } else { Expr::Sub(bl, br) };
                         Some((ex, d))
                     }
                     BinOp::Mul | BinOp::Div => {
@@ -967,11 +804,7 @@ impl Validator<'_, '_> {
                             },
                             _ => None,
                         };
-                        let ex = if divide {
-                            Expr::Div(bl, br)
-                        } else {
-                            Expr::Mul(bl, br)
-                        };
+                        let ex = if divide { Expr::Div(bl, br) } else { Expr::Mul(bl, br) };
                         Some((ex, d))
                     }
                     BinOp::Pow => {
@@ -983,10 +816,7 @@ impl Validator<'_, '_> {
                             if !rd.is_none() {
                                 self.error(
                                     b.span,
-                                    format!(
-                                        "an exponent must be dimensionless, found {}",
-                                        describe(rd)
-                                    ),
+                                    format!("an exponent must be dimensionless, found {}", describe(rd)),
                                 );
                                 return None;
                             }
@@ -1021,10 +851,7 @@ impl Validator<'_, '_> {
         let (x, d) = self.expr(e, Scope::Any)?;
         if let Some(d) = d {
             if d != want {
-                self.error(
-                    e.span,
-                    format!("{what} must be {}, found {}", describe(want), describe(d)),
-                );
+                self.error(e.span, format!("{what} must be {}, found {}", describe(want), describe(d)));
                 return None;
             }
         }
@@ -1035,10 +862,7 @@ impl Validator<'_, '_> {
     fn expect_const(&mut self, e: &ast::Expr, want: Dim, what: &str) -> Option<Expr> {
         let x = self.expect(e, want, what)?;
         if contains_coords(&x) {
-            self.error(
-                e.span,
-                format!("{what} must be made of parameters only, not coordinates"),
-            );
+            self.error(e.span, format!("{what} must be made of parameters only, not coordinates"));
             return None;
         }
         Some(x)
@@ -1065,33 +889,21 @@ impl Validator<'_, '_> {
         let mut ok = true;
         for a in args {
             let Some(name) = &a.name else {
-                self.error(
-                    a.span,
-                    format!("arguments of {what} are named: write `NAME = value`"),
-                )
-                .help = Some(format!(
-                    "the names are {}",
-                    spec.iter()
-                        .map(|s| format!("`{}`", s.0))
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                ));
+                self.error(a.span, format!("arguments of {what} are named: write `NAME = value`")).help =
+                    Some(format!(
+                        "the names are {}",
+                        spec.iter().map(|s| format!("`{}`", s.0)).collect::<Vec<_>>().join(", ")
+                    ));
                 ok = false;
                 continue;
             };
             let Some(i) = spec.iter().position(|s| s.0 == name.name) else {
-                let mut d = Diagnostic::error(
-                    name.span,
-                    format!("unknown argument `{}` of {what}", name.name),
-                );
+                let mut d = Diagnostic::error(name.span, format!("unknown argument `{}` of {what}", name.name));
                 d = match closest(&name.name, spec.iter().map(|s| s.0)) {
                     Some(s) => d.with_help(format!("did you mean `{s}`?")),
                     None => d.with_help(format!(
                         "the arguments are {}",
-                        spec.iter()
-                            .map(|s| format!("`{}`", s.0))
-                            .collect::<Vec<_>>()
-                            .join(", ")
+                        spec.iter().map(|s| format!("`{}`", s.0)).collect::<Vec<_>>().join(", ")
                     )),
                 };
                 self.diags.push(d);
@@ -1099,11 +911,8 @@ impl Validator<'_, '_> {
                 continue;
             };
             if let Some(first) = seen[i] {
-                let d = Diagnostic::error(
-                    name.span,
-                    format!("argument `{}` is given twice", name.name),
-                )
-                .with_label(first, "first given here");
+                let d = Diagnostic::error(name.span, format!("argument `{}` is given twice", name.name))
+                    .with_label(first, "first given here");
                 self.diags.push(d);
                 ok = false;
                 continue;
@@ -1138,11 +947,8 @@ impl Validator<'_, '_> {
                 ast::BodyEntry::Rotation(..) => "rotation",
             };
             if let Some(&first) = seen.get(key) {
-                let d = Diagnostic::error(
-                    entry.span(),
-                    format!("`{key}` is given twice in body `{}`", b.name.name),
-                )
-                .with_label(first, "first given here");
+                let d = Diagnostic::error(entry.span(), format!("`{key}` is given twice in body `{}`", b.name.name))
+                    .with_label(first, "first given here");
                 self.diags.push(d);
                 ok = false;
                 continue;
@@ -1155,24 +961,16 @@ impl Validator<'_, '_> {
                         if v > 0.0 && v.is_finite() {
                             mass = Some(m);
                         } else {
-                            self.error(
-                                e.span,
-                                format!(
-                                    "the mass of `{}` must be positive, it is {v} kg",
-                                    b.name.name
-                                ),
-                            );
+                            self.error(e.span, format!("the mass of `{}` must be positive, it is {v} kg", b.name.name));
                             ok = false;
                         }
                     }
                     None => ok = false,
                 },
-                ast::BodyEntry::Inertia(args, span) => {
-                    match self.inertia(args, *span, &b.name.name) {
-                        Some(i) => inertia = Some(i),
-                        None => ok = false,
-                    }
-                }
+                ast::BodyEntry::Inertia(args, span) => match self.inertia(args, *span, &b.name.name) {
+                    Some(i) => inertia = Some(i),
+                    None => ok = false,
+                },
                 ast::BodyEntry::Position(v, _) => match self.vector(v, "a position") {
                     Some(p) => position = Some(p),
                     None => ok = false,
@@ -1191,19 +989,13 @@ impl Validator<'_, '_> {
                         }
                         if let Some(f) = &r.frame {
                             if let Some(&first) = frame_names.get(f.name.as_str()) {
-                                let d = Diagnostic::error(
-                                    f.span,
-                                    format!("frame `{}` is named twice", f.name),
-                                )
-                                .with_label(first, "first named here");
+                                let d = Diagnostic::error(f.span, format!("frame `{}` is named twice", f.name))
+                                    .with_label(first, "first named here");
                                 self.diags.push(d);
                                 ok = false;
                             } else {
                                 frame_names.insert(&f.name, f.span);
-                                frames.push(ir::SubFrame {
-                                    name: f.name.clone(),
-                                    after: i + 1,
-                                });
+                                frames.push(ir::SubFrame { name: f.name.clone(), after: i + 1 });
                             }
                         }
                     }
@@ -1212,10 +1004,7 @@ impl Validator<'_, '_> {
         }
         for key in ["mass", "inertia", "position"] {
             if !seen.contains_key(key) {
-                self.error(
-                    b.name.span,
-                    format!("body `{}` has no `{key}`", b.name.name),
-                );
+                self.error(b.name.span, format!("body `{}` has no `{key}`", b.name.name));
                 ok = false;
             }
         }
@@ -1250,14 +1039,7 @@ impl Validator<'_, '_> {
         let mut ok = true;
         for k in 0..3 {
             if got[k].is_some() && got[k + 3].is_some() {
-                self.error(
-                    span,
-                    format!(
-                        "`{}` and `{}` are the same component",
-                        spec[k].0,
-                        spec[k + 3].0
-                    ),
-                );
+                self.error(span, format!("`{}` and `{}` are the same component", spec[k].0, spec[k + 3].0));
                 ok = false;
             }
         }
@@ -1266,36 +1048,20 @@ impl Validator<'_, '_> {
         }
         let take = |i: usize| got[i].clone().unwrap_or(Expr::Num(0.0));
         let diag = |k: usize| {
-            if got[k].is_some() {
-                take(k)
-            } else {
-                take(k + 3)
-            }
+            if got[k].is_some() { take(k) } else { take(k + 3) }
         };
         let (xx, yy, zz, xy, xz, yz) = (diag(0), diag(1), diag(2), take(6), take(7), take(8));
-        let m = [
-            [xx, xy.clone(), xz.clone()],
-            [xy, yy, yz.clone()],
-            [xz, yz, zz],
-        ];
+        let m = [[xx, xy.clone(), xz.clone()], [xy, yy, yz.clone()], [xz, yz, zz]];
         let vals = self.param_values();
-        let n: Vec<Vec<f64>> = m
-            .iter()
-            .map(|r| r.iter().map(|e| e.eval_params(&vals)).collect())
-            .collect();
+        let n: Vec<Vec<f64>> = m.iter().map(|r| r.iter().map(|e| e.eval_params(&vals)).collect()).collect();
         // Sylvester's criterion: a symmetric matrix is positive definite iff its leading
         // principal minors are all positive.
         let m1 = n[0][0];
         let m2 = n[0][0] * n[1][1] - n[0][1] * n[1][0];
-        let m3 = n[0][0] * (n[1][1] * n[2][2] - n[1][2] * n[2][1])
-            - n[0][1] * (n[1][0] * n[2][2] - n[1][2] * n[2][0])
+        let m3 = n[0][0] * (n[1][1] * n[2][2] - n[1][2] * n[2][1]) - n[0][1] * (n[1][0] * n[2][2] - n[1][2] * n[2][0])
             + n[0][2] * (n[1][0] * n[2][1] - n[1][1] * n[2][0]);
         if !(m1 > 0.0 && m2 > 0.0 && m3 > 0.0) {
-            self.error(
-                span,
-                format!("the inertia of `{body}` is not positive definite"),
-            )
-            .help = Some(format!(
+            self.error(span, format!("the inertia of `{body}` is not positive definite")).help = Some(format!(
                 "at the default parameters the tensor is [[{}, {}, {}], [{}, {}, {}], [{}, {}, {}]] kg*m^2; every principal moment must be positive",
                 n[0][0], n[0][1], n[0][2], n[1][0], n[1][1], n[1][2], n[2][0], n[2][1], n[2][2]
             ));
@@ -1315,10 +1081,7 @@ impl Validator<'_, '_> {
             Some(v) => self.vector(v, "a point's coordinate"),
             None => Some([Expr::Num(0.0), Expr::Num(0.0), Expr::Num(0.0)]),
         };
-        Some(ir::Point {
-            frame: frame?,
-            offset: offset?,
-        })
+        Some(ir::Point { frame: frame?, offset: offset? })
     }
 
     fn find_body(&mut self, body: &ast::Ident) -> Option<ir::BodyId> {
@@ -1339,11 +1102,7 @@ impl Validator<'_, '_> {
         }
     }
 
-    fn body_frame(
-        &mut self,
-        body: &ast::Ident,
-        frame: Option<&ast::Ident>,
-    ) -> Option<ir::FrameRef> {
+    fn body_frame(&mut self, body: &ast::Ident, frame: Option<&ast::Ident>) -> Option<ir::FrameRef> {
         let id = self.find_body(body)?;
         let b = &self.bodies[id.index()];
         let after = match frame {
@@ -1351,14 +1110,13 @@ impl Validator<'_, '_> {
             Some(f) => match b.frames.iter().find(|sf| sf.name == f.name) {
                 Some(sf) => sf.after,
                 None => {
-                    let mut d = Diagnostic::error(
-                        f.span,
-                        format!("body `{}` has no frame `{}`", body.name, f.name),
-                    );
+                    let mut d = Diagnostic::error(f.span, format!("body `{}` has no frame `{}`", body.name, f.name));
                     let names: Vec<&str> = b.frames.iter().map(|sf| sf.name.as_str()).collect();
                     d = match closest(&f.name, names.iter().copied()) {
                         Some(s) => d.with_help(format!("did you mean `{s}`?")),
-                        None => d.with_help("name a frame with `as NAME` after a rotation: `rotation yaw(psi) as box spin(beta)`"),
+                        None => d.with_help(
+                            "name a frame with `as NAME` after a rotation: `rotation yaw(psi) as box spin(beta)`",
+                        ),
                     };
                     self.diags.push(d);
                     return None;
@@ -1372,37 +1130,18 @@ impl Validator<'_, '_> {
         let a = self.point(&e.a);
         let b = self.point(&e.b);
         let (kind, word, coef_dim, comps) = match e.kind {
-            ast::ElementKind::Spring => (
-                ir::ElementKind::Spring,
-                "stiffness",
-                Dim::STIFFNESS,
-                ["kx", "ky", "kz"],
-            ),
-            ast::ElementKind::Damper => (
-                ir::ElementKind::Damper,
-                "coefficient",
-                Dim::DAMPING,
-                ["cx", "cy", "cz"],
-            ),
+            ast::ElementKind::Spring => (ir::ElementKind::Spring, "stiffness", Dim::STIFFNESS, ["kx", "ky", "kz"]),
+            ast::ElementKind::Damper => (ir::ElementKind::Damper, "coefficient", Dim::DAMPING, ["cx", "cy", "cz"]),
         };
-        let kind_name = if kind == ir::ElementKind::Spring {
-            "a spring"
-        } else {
-            "a damper"
-        };
+        let kind_name = if kind == ir::ElementKind::Spring { "a spring" } else { "a damper" };
         let axis = e.along.as_ref().map(|a| match a.name.as_str() {
             "x" => ir::Axis::X,
             "y" => ir::Axis::Y,
             _ => ir::Axis::Z,
         });
         let direction = match (&e.law, axis) {
-            (ast::Law::Scalar { keyword, .. } | ast::Law::Components { keyword, .. }, _)
-                if keyword.name != word =>
-            {
-                self.error(
-                    keyword.span,
-                    format!("{kind_name} takes `{word}`, not `{}`", keyword.name),
-                );
+            (ast::Law::Scalar { keyword, .. } | ast::Law::Components { keyword, .. }, _) if keyword.name != word => {
+                self.error(keyword.span, format!("{kind_name} takes `{word}`, not `{}`", keyword.name));
                 None
             }
             (ast::Law::Scalar { value, .. }, Some(axis)) => {
@@ -1414,11 +1153,7 @@ impl Validator<'_, '_> {
                 None
             }
             (ast::Law::Components { args, span, .. }, None) => {
-                let spec = [
-                    (comps[0], coef_dim, false),
-                    (comps[1], coef_dim, false),
-                    (comps[2], coef_dim, false),
-                ];
+                let spec = [(comps[0], coef_dim, false), (comps[1], coef_dim, false), (comps[2], coef_dim, false)];
                 let got = self.named_args(args, &spec, &format!("a 3-D {word}"), *span)?;
                 if got.iter().all(Option::is_none) {
                     self.error(*span, format!("a 3-D {word} needs at least one component"));
@@ -1428,75 +1163,44 @@ impl Validator<'_, '_> {
                 Some(ir::Direction::Diagonal([c(0), c(1), c(2)]))
             }
             (ast::Law::Components { span, .. }, Some(_)) => {
-                self.error(
-                    *span,
-                    format!("a 3-D {word} takes no axis: drop `along`, or give one {word}"),
-                );
+                self.error(*span, format!("a 3-D {word} takes no axis: drop `along`, or give one {word}"));
                 None
             }
-            (ast::Law::DeadBand { span, .. } | ast::Law::Table { span, .. }, _)
-                if kind == ir::ElementKind::Damper =>
-            {
+            (ast::Law::DeadBand { span, .. } | ast::Law::Table { span, .. }, _) if kind == ir::ElementKind::Damper => {
                 self.error(*span, "a damper takes a linear `coefficient` only");
                 None
             }
             (ast::Law::DeadBand { span, .. } | ast::Law::Table { span, .. }, None) => {
-                self.error(
-                    *span,
-                    "a nonlinear characteristic needs an axis (`along x`)",
-                );
+                self.error(*span, "a nonlinear characteristic needs an axis (`along x`)");
                 None
             }
             (ast::Law::DeadBand { args, span }, Some(axis)) => {
-                let spec = [
-                    ("clearance", Dim::LENGTH, true),
-                    ("stiffness", Dim::STIFFNESS, true),
-                ];
+                let spec = [("clearance", Dim::LENGTH, true), ("stiffness", Dim::STIFFNESS, true)];
                 let got = self.named_args(args, &spec, "`deadband`", *span)?;
                 let (clearance, stiffness) = (got[0].clone()?, got[1].clone()?);
                 if clearance.eval_params(&self.param_values()) < 0.0 {
                     self.error(*span, "the clearance of a dead band must not be negative");
                     return None;
                 }
-                Some(ir::Direction::Axis(
-                    axis,
-                    ir::Characteristic::DeadBand {
-                        clearance,
-                        stiffness,
-                    },
-                ))
+                Some(ir::Direction::Axis(axis, ir::Characteristic::DeadBand { clearance, stiffness }))
             }
-            (ast::Law::Table { rows, span }, Some(axis)) => self
-                .table(rows, *span)
-                .map(|t| ir::Direction::Axis(axis, ir::Characteristic::Table(t))),
+            (ast::Law::Table { rows, span }, Some(axis)) => {
+                self.table(rows, *span).map(|t| ir::Direction::Axis(axis, ir::Characteristic::Table(t)))
+            }
         };
         let (a, b) = (a?, b?);
         if a.frame == b.frame && a.frame != ir::FrameRef::Track {
-            if let (ir::FrameRef::Body { body, .. }, ir::FrameRef::Body { .. }) =
-                (&a.frame, &b.frame)
-            {
+            if let (ir::FrameRef::Body { body, .. }, ir::FrameRef::Body { .. }) = (&a.frame, &b.frame) {
                 let name = self.bodies[body.index()].name.clone();
-                self.error(
-                    e.b.span,
-                    format!("`{}` connects body `{name}` to itself", e.name.name),
-                );
+                self.error(e.b.span, format!("`{}` connects body `{name}` to itself", e.name.name));
                 return None;
             }
         }
         if a.frame == ir::FrameRef::Track && b.frame == ir::FrameRef::Track {
-            self.error(
-                e.b.span,
-                format!("`{}` connects the track to itself", e.name.name),
-            );
+            self.error(e.b.span, format!("`{}` connects the track to itself", e.name.name));
             return None;
         }
-        Some(ir::Element {
-            name: e.name.name.clone(),
-            kind,
-            a,
-            b,
-            direction: direction?,
-        })
+        Some(ir::Element { name: e.name.name.clone(), kind, a, b, direction: direction? })
     }
 
     fn table(&mut self, rows: &[(ast::Expr, ast::Expr)], span: Span) -> Option<Vec<(f64, f64)>> {
@@ -1509,15 +1213,8 @@ impl Validator<'_, '_> {
                 ok = false;
                 continue;
             };
-            if contains_params(&uu)
-                || contains_params(&ff)
-                || contains_coords(&uu)
-                || contains_coords(&ff)
-            {
-                self.error(
-                    u.span.to(f.span),
-                    "table entries must be numbers (with units), not parameters",
-                );
+            if contains_params(&uu) || contains_params(&ff) || contains_coords(&uu) || contains_coords(&ff) {
+                self.error(u.span.to(f.span), "table entries must be numbers (with units), not parameters");
                 ok = false;
                 continue;
             }
@@ -1532,10 +1229,7 @@ impl Validator<'_, '_> {
         }
         for (i, w) in out.windows(2).enumerate() {
             if w[1].0 <= w[0].0 {
-                self.error(
-                    rows[i + 1].0.span,
-                    "table displacements must increase strictly",
-                );
+                self.error(rows[i + 1].0.span, "table displacements must increase strictly");
                 return None;
             }
         }
@@ -1548,44 +1242,30 @@ impl Validator<'_, '_> {
         let body = self.find_body(&w.body);
         let mut seen: BTreeMap<&str, Span> = BTreeMap::new();
         let mut ok = true;
-        let (mut half_gauge, mut radius, mut profile, mut load, mut creep) =
-            (None, None, None, None, None);
+        let (mut half_gauge, mut radius, mut profile, mut load, mut creep) = (None, None, None, None, None);
         let (mut spin_creep, mut grav) = (false, false);
         let mut creep_entry = None;
         for entry in &w.entries {
             let key = entry.keyword();
             if let Some(&first) = seen.get(key) {
-                let d = Diagnostic::error(
-                    entry.span(),
-                    format!("`{key}` is given twice in this wheelset"),
-                )
-                .with_label(first, "first given here");
+                let d = Diagnostic::error(entry.span(), format!("`{key}` is given twice in this wheelset"))
+                    .with_label(first, "first given here");
                 self.diags.push(d);
                 ok = false;
                 continue;
             }
             seen.insert(key, entry.span());
             match entry {
-                ast::WheelsetEntry::HalfGauge(e, _) => {
-                    half_gauge = self.positive_length(e, "the half gauge")
-                }
-                ast::WheelsetEntry::Radius(e, _) => {
-                    radius = self.positive_length(e, "the rolling radius")
-                }
+                ast::WheelsetEntry::HalfGauge(e, _) => half_gauge = self.positive_length(e, "the half gauge"),
+                ast::WheelsetEntry::Radius(e, _) => radius = self.positive_length(e, "the rolling radius"),
                 ast::WheelsetEntry::ProfileCone(e, _) => {
-                    profile = self
-                        .expect_const(e, Dim::NONE, "the conicity")
-                        .map(ir::Profile::Cone)
+                    profile = self.expect_const(e, Dim::NONE, "the conicity").map(ir::Profile::Cone)
                 }
                 ast::WheelsetEntry::ProfileTable(path, _) => {
-                    profile = self.read_table(path).map(|samples| ir::Profile::Table {
-                        path: path.value.clone(),
-                        samples,
-                    });
+                    profile =
+                        self.read_table(path).map(|samples| ir::Profile::Table { path: path.value.clone(), samples });
                 }
-                ast::WheelsetEntry::Load(e, _) => {
-                    load = self.expect_const(e, Dim::FORCE, "the normal load")
-                }
+                ast::WheelsetEntry::Load(e, _) => load = self.expect_const(e, Dim::FORCE, "the normal load"),
                 ast::WheelsetEntry::Creep { law, args, span } => {
                     creep_entry = Some((law, *span));
                     creep = self.creep(law, args, *span);
@@ -1596,9 +1276,7 @@ impl Validator<'_, '_> {
             let failed = match entry {
                 ast::WheelsetEntry::HalfGauge(..) => half_gauge.is_none(),
                 ast::WheelsetEntry::Radius(..) => radius.is_none(),
-                ast::WheelsetEntry::ProfileCone(..) | ast::WheelsetEntry::ProfileTable(..) => {
-                    profile.is_none()
-                }
+                ast::WheelsetEntry::ProfileCone(..) | ast::WheelsetEntry::ProfileTable(..) => profile.is_none(),
                 ast::WheelsetEntry::Load(..) => load.is_none(),
                 ast::WheelsetEntry::Creep { .. } => creep.is_none(),
                 _ => false,
@@ -1607,10 +1285,7 @@ impl Validator<'_, '_> {
         }
         for key in ["half_gauge", "radius", "profile", "creep"] {
             if !seen.contains_key(key) {
-                self.error(
-                    w.body.span,
-                    format!("the wheelset on `{}` has no `{key}`", w.body.name),
-                );
+                self.error(w.body.span, format!("the wheelset on `{}` has no `{key}`", w.body.name));
                 ok = false;
             }
         }
@@ -1622,10 +1297,7 @@ impl Validator<'_, '_> {
             {
                 self.error(
                     span,
-                    format!(
-                        "creep law `{}` needs the normal load: add `load 60 kN` (per wheel)",
-                        law.name
-                    ),
+                    format!("creep law `{}` needs the normal load: add `load 60 kN` (per wheel)", law.name),
                 );
                 ok = false;
             }
@@ -1660,10 +1332,7 @@ impl Validator<'_, '_> {
         match (self.tables)(path.span, &path.value) {
             Ok(rows) if rows.len() >= 2 => Some(rows),
             Ok(_) => {
-                self.error(
-                    path.span,
-                    format!("`{}` needs at least two rows", path.value),
-                );
+                self.error(path.span, format!("`{}` needs at least two rows", path.value));
                 None
             }
             Err(msg) => {
@@ -1706,12 +1375,9 @@ impl Validator<'_, '_> {
                 let got = got?;
                 let zero = Expr::Num(0.0);
                 Some(match got.len() {
-                    1 => ir::CreepLaw::Linear {
-                        f11: got[0].clone(),
-                        f22: got[0].clone(),
-                        f23: zero.clone(),
-                        f33: zero,
-                    },
+                    1 => {
+                        ir::CreepLaw::Linear { f11: got[0].clone(), f22: got[0].clone(), f23: zero.clone(), f33: zero }
+                    }
                     3 => ir::CreepLaw::Linear {
                         f11: got[0].clone(),
                         f22: got[1].clone(),
@@ -1727,13 +1393,8 @@ impl Validator<'_, '_> {
                 })
             }
             "linear" => {
-                let spec = [
-                    ("f", N, false),
-                    ("f11", N, false),
-                    ("f22", N, false),
-                    ("f23", NM, false),
-                    ("f33", NM2, false),
-                ];
+                let spec =
+                    [("f", N, false), ("f11", N, false), ("f22", N, false), ("f23", NM, false), ("f33", NM2, false)];
                 let got = self.named_args(args, &spec, &what, span)?;
                 let zero = || Expr::Num(0.0);
                 match (&got[0], &got[1], &got[2]) {
@@ -1756,12 +1417,7 @@ impl Validator<'_, '_> {
                 }
             }
             "kalker" => {
-                let spec = [
-                    ("E", PA, true),
-                    ("nu", ONE, true),
-                    ("wheel_radius", L, true),
-                    ("rail_radius", L, true),
-                ];
+                let spec = [("E", PA, true), ("nu", ONE, true), ("wheel_radius", L, true), ("rail_radius", L, true)];
                 let got = self.named_args(args, &spec, &what, span)?;
                 Some(ir::CreepLaw::Kalker {
                     young: got[0].clone()?,
@@ -1770,36 +1426,19 @@ impl Validator<'_, '_> {
                     rail_radius: got[3].clone()?,
                 })
             }
-            "dry_friction"
-            | "saturating"
-            | "polach"
-            | "shen_hedrick_elkins"
-            | "vermeulen_johnson" => {
+            "dry_friction" | "saturating" | "polach" | "shen_hedrick_elkins" | "vermeulen_johnson" => {
                 let spec: &[(&str, Dim, bool)] = match law.name.as_str() {
                     // Seed stability-of-locomotives: X = -f ξx - f1 ξx², Y = -f ξy - f1 ψ ξx².
                     "dry_friction" => &[("f", N, true), ("f1", N, true)],
-                    "polach" => &[
-                        ("f", N, true),
-                        ("mu", ONE, true),
-                        ("k_a", ONE, false),
-                        ("k_s", ONE, false),
-                    ],
+                    "polach" => &[("f", N, true), ("mu", ONE, true), ("k_a", ONE, false), ("k_s", ONE, false)],
                     _ => &[("f", N, true), ("mu", ONE, true)],
                 };
                 let got = self.named_args(args, spec, &what, span)?;
-                let args = spec
-                    .iter()
-                    .zip(got)
-                    .filter_map(|(s, g)| g.map(|g| (s.0.to_string(), g)))
-                    .collect();
-                Some(ir::CreepLaw::Nonlinear {
-                    law: law.name.clone(),
-                    args,
-                })
+                let args = spec.iter().zip(got).filter_map(|(s, g)| g.map(|g| (s.0.to_string(), g))).collect();
+                Some(ir::CreepLaw::Nonlinear { law: law.name.clone(), args })
             }
             _ => {
-                let mut d =
-                    Diagnostic::error(law.span, format!("unknown creep law `{}`", law.name));
+                let mut d = Diagnostic::error(law.span, format!("unknown creep law `{}`", law.name));
                 d = match closest(&law.name, CREEP_LAWS) {
                     Some(s) => d.with_help(format!("did you mean `{s}`?")),
                     None => d.with_help(format!("the creep laws are {}", CREEP_LAWS.join(", "))),
@@ -1814,47 +1453,31 @@ impl Validator<'_, '_> {
 
     fn input(&mut self, i: &ast::InputDecl) -> Option<ir::Input> {
         if i.kind.name != "lateral" {
-            self.error(i.kind.span, format!("unknown input kind `{}`", i.kind.name))
-                .help = Some("the input kinds are: lateral".into());
+            self.error(i.kind.span, format!("unknown input kind `{}`", i.kind.name)).help =
+                Some("the input kinds are: lateral".into());
             return None;
         }
         let signal = match &i.signal {
             ast::Signal::Sine(args, span) => {
-                let spec = [
-                    ("amplitude", Dim::LENGTH, true),
-                    ("wavelength", Dim::LENGTH, true),
-                ];
+                let spec = [("amplitude", Dim::LENGTH, true), ("wavelength", Dim::LENGTH, true)];
                 let got = self.named_args(args, &spec, "`sine`", *span)?;
                 let (amplitude, wavelength) = (got[0].clone()?, got[1].clone()?);
                 if wavelength.eval_params(&self.param_values()) <= 0.0 {
                     self.error(*span, "the wavelength must be positive");
                     return None;
                 }
-                ir::Signal::Sine {
-                    amplitude,
-                    wavelength,
-                }
+                ir::Signal::Sine { amplitude, wavelength }
             }
             ast::Signal::Samples(path, _) => {
                 let samples = self.read_table(path)?;
                 if samples.windows(2).any(|w| w[1].0 <= w[0].0) {
-                    self.error(
-                        path.span,
-                        format!("the distances in `{}` must increase strictly", path.value),
-                    );
+                    self.error(path.span, format!("the distances in `{}` must increase strictly", path.value));
                     return None;
                 }
-                ir::Signal::Samples {
-                    path: path.value.clone(),
-                    samples,
-                }
+                ir::Signal::Samples { path: path.value.clone(), samples }
             }
         };
-        Some(ir::Input {
-            name: i.name.name.clone(),
-            kind: ir::InputKind::Lateral,
-            signal,
-        })
+        Some(ir::Input { name: i.name.name.clone(), kind: ir::InputKind::Lateral, signal })
     }
 
     fn mirror_coord(&mut self, id: &ast::Ident) -> Option<ir::CoordId> {
@@ -1862,10 +1485,7 @@ impl Validator<'_, '_> {
             Some(Value::Coord(c)) if c.0 != u32::MAX => Some(c),
             Some(Value::Coord(_)) => None,
             _ => {
-                let mut d = Diagnostic::error(
-                    id.span,
-                    format!("`{}` is not a position coordinate", id.name),
-                );
+                let mut d = Diagnostic::error(id.span, format!("`{}` is not a position coordinate", id.name));
                 let names: Vec<&str> = self.coords.iter().map(|c| c.name.as_str()).collect();
                 if let Some(s) = closest(&id.name, names) {
                     d = d.with_help(format!("did you mean `{s}`?"));
