@@ -7,8 +7,10 @@
 //!   memoised differentiation).
 //! - [`eom`]: the derived equations, the contract between derivation and emission.
 
+pub mod builder;
 pub mod emit;
 pub mod eom;
 pub mod sym;
 
+pub use builder::{Builder, compile_models};
 pub use emit::{generate, generate_source};
