@@ -10,6 +10,7 @@
 pub mod builder;
 pub mod emit;
 pub mod eom;
+pub mod mechanics;
 pub mod sym;
 
 pub use builder::{Builder, compile_models};
