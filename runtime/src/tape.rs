@@ -1,0 +1,574 @@
+//! The interpreted tape: the derived equations as a compact instruction list over a register
+//! file, evaluated without allocation. The CLI runs models through it, so no Rust compile step
+//! is needed; [`TapeModel`] implements the same traits as generated code
+//! ([`Model`], [`SecondOrder`], [`Linear`]) and gives the same numbers: the tape compiler
+//! (`rail_codegen::tape_compile`) and the Rust emitter lower one schedule, operation for
+//! operation.
+//!
+//! Register file layout (all `f64`):
+//! `[params (n_params) | q (n) | q̇ (n) | t | constants | temporaries]`.
+//! Inputs are loaded before each evaluation; constants are written once when the scratch is
+//! made; instructions write temporaries only. After [`Tape::check`] holds: every register an
+//! instruction reads is an input of its block or a constant or was written earlier in the same
+//! block, every write is a temporary, and every store is inside its output buffer — so a
+//! checked tape (also one read back from JSON) evaluates without panicking.
+
+use std::sync::Mutex;
+
+use serde::{Deserialize, Serialize};
+
+use crate::elementary;
+use crate::model::{Linear, Model, SecondOrder};
+
+/// A register index.
+pub type Reg = u32;
+
+/// One instruction. `dst` is always the first field.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Instr {
+    Add(Reg, Reg, Reg),
+    Sub(Reg, Reg, Reg),
+    Mul(Reg, Reg, Reg),
+    Div(Reg, Reg, Reg),
+    Neg(Reg, Reg),
+    /// `dst = a.powi(k)`.
+    Powi(Reg, Reg, i32),
+    /// `dst = a.powf(b)`.
+    Powf(Reg, Reg, Reg),
+    Sqrt(Reg, Reg),
+    Sin(Reg, Reg),
+    Cos(Reg, Reg),
+    Tan(Reg, Reg),
+    Exp(Reg, Reg),
+    Ln(Reg, Reg),
+    Abs(Reg, Reg),
+    /// sign(a): −1, 0 or 1 ([`elementary::sign`]).
+    Sign(Reg, Reg),
+    Tanh(Reg, Reg),
+    Atan(Reg, Reg),
+    /// [`elementary::relu`].
+    Relu(Reg, Reg),
+    /// [`elementary::heaviside`].
+    Heaviside(Reg, Reg),
+    /// `dst = tables[t](a)`.
+    Table(Reg, Reg, u32),
+    /// `bufs[buf][idx] = src`: writes one output entry.
+    Store { buf: u8, idx: u32, src: Reg },
+}
+
+impl Instr {
+    /// The register written, if any.
+    fn dst(&self) -> Option<Reg> {
+        use Instr::*;
+        match *self {
+            Add(d, ..) | Sub(d, ..) | Mul(d, ..) | Div(d, ..) | Powf(d, ..) => Some(d),
+            Neg(d, _) | Powi(d, _, _) | Sqrt(d, _) | Sin(d, _) | Cos(d, _) | Tan(d, _) | Exp(d, _) | Ln(d, _) | Abs(d, _)
+            | Sign(d, _) | Tanh(d, _) | Atan(d, _) | Relu(d, _) | Heaviside(d, _) | Table(d, _, _) => Some(d),
+            Store { .. } => None,
+        }
+    }
+    /// The registers read (at most two).
+    fn reads(&self) -> [Option<Reg>; 2] {
+        use Instr::*;
+        match *self {
+            Add(_, a, b) | Sub(_, a, b) | Mul(_, a, b) | Div(_, a, b) | Powf(_, a, b) => [Some(a), Some(b)],
+            Neg(_, a) | Powi(_, a, _) | Sqrt(_, a) | Sin(_, a) | Cos(_, a) | Tan(_, a) | Exp(_, a) | Ln(_, a) | Abs(_, a)
+            | Sign(_, a) | Tanh(_, a) | Atan(_, a) | Relu(_, a) | Heaviside(_, a) | Table(_, a, _) => [Some(a), None],
+            Store { src, .. } => [Some(src), None],
+        }
+    }
+}
+
+/// The instructions of one kernel (mass, forcing, linear, or one parameter derivative).
+/// Output buffers are zeroed before the block runs; the block stores the nonzero entries.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Block {
+    pub instrs: Vec<Instr>,
+}
+
+/// Which inputs a block may read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Reads {
+    /// params, q, t (the mass matrix).
+    NoVelocity,
+    /// params, q, q̇, t (the forcing).
+    All,
+    /// params only (the linear matrices about the undisturbed motion).
+    ParamsOnly,
+}
+
+/// A compiled model: instruction blocks over one register file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tape {
+    pub n_params: u32,
+    pub n_coords: u32,
+    /// Values of the constant registers, in order, starting at [`Tape::const_reg`]`(0)`.
+    pub consts: Vec<f64>,
+    /// Total number of registers.
+    pub n_regs: u32,
+    /// Tables referenced by [`Instr::Table`].
+    pub tables: Vec<TapeTable>,
+    /// M(q, t), n × n row-major, into buffer 0.
+    pub mass: Block,
+    /// h(q, q̇, t), n, into buffer 0.
+    pub forcing: Block,
+    /// M, B, C about the undisturbed motion into buffers 0, 1, 2 (n × n each).
+    pub linear: Block,
+    /// ∂M/∂p, ∂B/∂p, ∂C/∂p for every parameter p, into buffers 0, 1, 2.
+    pub dparam: Vec<Block>,
+}
+
+/// Why a tape was rejected by [`Tape::check`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TapeError(pub String);
+
+impl std::fmt::Display for TapeError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "invalid tape: {}", self.0)
+    }
+}
+impl std::error::Error for TapeError {}
+
+impl Tape {
+    pub fn param_reg(&self, i: usize) -> Reg {
+        i as Reg
+    }
+    pub fn q_reg(&self, i: usize) -> Reg {
+        self.n_params + i as Reg
+    }
+    pub fn qd_reg(&self, i: usize) -> Reg {
+        self.n_params + self.n_coords + i as Reg
+    }
+    pub fn time_reg(&self) -> Reg {
+        self.n_params + 2 * self.n_coords
+    }
+    pub fn const_reg(&self, k: usize) -> Reg {
+        self.time_reg() + 1 + k as Reg
+    }
+    /// The first temporary register.
+    pub fn first_temp(&self) -> Reg {
+        self.const_reg(self.consts.len())
+    }
+    /// Number of instructions over all blocks.
+    pub fn len(&self) -> usize {
+        self.blocks().map(|(_, b, _)| b.instrs.len()).sum()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn blocks(&self) -> impl Iterator<Item = (String, &Block, Reads)> {
+        [("mass".to_string(), &self.mass, Reads::NoVelocity), ("forcing".to_string(), &self.forcing, Reads::All)]
+            .into_iter()
+            .chain(std::iter::once(("linear".to_string(), &self.linear, Reads::ParamsOnly)))
+            .chain(self.dparam.iter().enumerate().map(|(p, b)| (format!("parameter derivative {p}"), b, Reads::ParamsOnly)))
+    }
+
+    /// Checks the invariants in the module doc, so that evaluation cannot index out of bounds
+    /// or read a register no instruction of the block has written.
+    pub fn check(&self) -> Result<(), TapeError> {
+        let err = |s: String| Err(TapeError(s));
+        if self.dparam.len() != self.n_params as usize {
+            return err(format!("{} parameter-derivative blocks for {} parameters", self.dparam.len(), self.n_params));
+        }
+        if self.first_temp() > self.n_regs {
+            return err(format!("{} registers, but inputs and constants need {}", self.n_regs, self.first_temp()));
+        }
+        for (k, t) in self.tables.iter().enumerate() {
+            let min = if t.linear { 2 } else { 1 };
+            if t.xs.len() != t.ys.len() || t.xs.len() < min {
+                return err(format!("table {k} has {} breakpoints and {} values", t.xs.len(), t.ys.len()));
+            }
+        }
+        let n = self.n_coords as usize;
+        for (name, block, reads) in self.blocks() {
+            let (n_bufs, buf_len) = match reads {
+                Reads::NoVelocity => (1, n * n),
+                Reads::All => (1, n),
+                Reads::ParamsOnly => (3, n * n),
+            };
+            let input_end = match reads {
+                Reads::ParamsOnly => self.n_params,
+                _ => self.time_reg() + 1,
+            };
+            let mut written = vec![false; self.n_regs as usize];
+            for (k, ins) in block.instrs.iter().enumerate() {
+                for r in ins.reads().into_iter().flatten() {
+                    let ok = if r < self.time_reg() + 1 {
+                        r < input_end && !(reads == Reads::NoVelocity && r >= self.qd_reg(0) && r < self.time_reg())
+                    } else if r < self.first_temp() {
+                        true
+                    } else {
+                        r < self.n_regs && written[r as usize]
+                    };
+                    if !ok {
+                        return err(format!("{name} block, instruction {k}: reads register {r} it may not read"));
+                    }
+                }
+                if let Some(d) = ins.dst() {
+                    if d < self.first_temp() || d >= self.n_regs {
+                        return err(format!("{name} block, instruction {k}: writes register {d}, not a temporary"));
+                    }
+                    written[d as usize] = true;
+                }
+                if let Instr::Table(_, _, t) = *ins {
+                    if t as usize >= self.tables.len() {
+                        return err(format!("{name} block, instruction {k}: no table {t}"));
+                    }
+                }
+                if let Instr::Store { buf, idx, .. } = *ins {
+                    if buf as usize >= n_bufs || idx as usize >= buf_len {
+                        return err(format!("{name} block, instruction {k}: stores outside the output ({buf}, {idx})"));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// A register file for this tape, with the constants in place.
+    pub fn scratch(&self) -> Vec<f64> {
+        let mut regs = vec![0.0; self.n_regs as usize];
+        let c0 = self.const_reg(0) as usize;
+        regs[c0..c0 + self.consts.len()].copy_from_slice(&self.consts);
+        regs
+    }
+
+    fn load(&self, regs: &mut [f64], params: &[f64], q: &[f64], qd: Option<&[f64]>, t: f64) {
+        let np = self.n_params as usize;
+        let n = self.n_coords as usize;
+        regs[..np].copy_from_slice(params);
+        regs[np..np + n].copy_from_slice(q);
+        if let Some(qd) = qd {
+            regs[np + n..np + 2 * n].copy_from_slice(qd);
+        }
+        regs[np + 2 * n] = t;
+    }
+
+    /// Runs one block. The interpreter loop: one `match` per instruction, no allocation.
+    fn run(&self, block: &Block, regs: &mut [f64], bufs: &mut [&mut [f64]]) {
+        let tables = &self.tables;
+        for b in bufs.iter_mut() {
+            b.fill(0.0);
+        }
+        for ins in &block.instrs {
+            use Instr::*;
+            let r = |i: Reg| i as usize;
+            match *ins {
+                Add(d, a, b) => regs[r(d)] = regs[r(a)] + regs[r(b)],
+                Sub(d, a, b) => regs[r(d)] = regs[r(a)] - regs[r(b)],
+                Mul(d, a, b) => regs[r(d)] = regs[r(a)] * regs[r(b)],
+                Div(d, a, b) => regs[r(d)] = regs[r(a)] / regs[r(b)],
+                Neg(d, a) => regs[r(d)] = -regs[r(a)],
+                Powi(d, a, k) => regs[r(d)] = regs[r(a)].powi(k),
+                Powf(d, a, b) => regs[r(d)] = regs[r(a)].powf(regs[r(b)]),
+                Sqrt(d, a) => regs[r(d)] = regs[r(a)].sqrt(),
+                Sin(d, a) => regs[r(d)] = regs[r(a)].sin(),
+                Cos(d, a) => regs[r(d)] = regs[r(a)].cos(),
+                Tan(d, a) => regs[r(d)] = regs[r(a)].tan(),
+                Exp(d, a) => regs[r(d)] = regs[r(a)].exp(),
+                Ln(d, a) => regs[r(d)] = regs[r(a)].ln(),
+                Abs(d, a) => regs[r(d)] = regs[r(a)].abs(),
+                Sign(d, a) => regs[r(d)] = elementary::sign(regs[r(a)]),
+                Tanh(d, a) => regs[r(d)] = regs[r(a)].tanh(),
+                Atan(d, a) => regs[r(d)] = regs[r(a)].atan(),
+                Relu(d, a) => regs[r(d)] = elementary::relu(regs[r(a)]),
+                Heaviside(d, a) => regs[r(d)] = elementary::heaviside(regs[r(a)]),
+                Table(d, a, t) => regs[r(d)] = tables[t as usize].eval(regs[r(a)]),
+                Store { buf, idx, src } => bufs[buf as usize][idx as usize] = regs[r(src)],
+            }
+        }
+    }
+
+    /// M(q, t) into `m` (n × n row-major). `regs` from [`Tape::scratch`].
+    pub fn mass_into(&self, regs: &mut [f64], params: &[f64], t: f64, q: &[f64], m: &mut [f64]) {
+        self.load(regs, params, q, None, t);
+        self.run(&self.mass, regs, &mut [m]);
+    }
+    /// h(q, q̇, t) into `h`.
+    pub fn forcing_into(&self, regs: &mut [f64], params: &[f64], t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
+        self.load(regs, params, q, Some(qd), t);
+        self.run(&self.forcing, regs, &mut [h]);
+    }
+    /// M, B, C about the undisturbed motion.
+    pub fn linear_into(&self, regs: &mut [f64], params: &[f64], m: &mut [f64], b: &mut [f64], c: &mut [f64]) {
+        let np = self.n_params as usize;
+        regs[..np].copy_from_slice(params);
+        self.run(&self.linear, regs, &mut [m, b, c]);
+    }
+    /// ∂M/∂p, ∂B/∂p, ∂C/∂p.
+    pub fn linear_param_derivative_into(
+        &self,
+        regs: &mut [f64],
+        params: &[f64],
+        p: usize,
+        dm: &mut [f64],
+        db: &mut [f64],
+        dc: &mut [f64],
+    ) {
+        let np = self.n_params as usize;
+        regs[..np].copy_from_slice(params);
+        self.run(&self.dparam[p], regs, &mut [dm, db, dc]);
+    }
+}
+
+/// A tabulated function (see [`elementary::table_linear`], [`elementary::table_step`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TapeTable {
+    /// Piecewise linear (true) or piecewise constant (false).
+    pub linear: bool,
+    pub xs: Vec<f64>,
+    pub ys: Vec<f64>,
+}
+
+impl TapeTable {
+    pub fn eval(&self, x: f64) -> f64 {
+        if self.linear {
+            elementary::table_linear(&self.xs, &self.ys, x)
+        } else {
+            elementary::table_step(&self.xs, &self.ys, x)
+        }
+    }
+}
+
+/// Names and units of a model's coordinates and parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ModelInfo {
+    pub name: String,
+    pub title: String,
+    pub coords: Vec<CoordInfo>,
+    pub params: Vec<ParamInfo>,
+    /// Index of the forward-speed parameter.
+    pub speed: Option<usize>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CoordInfo {
+    pub name: String,
+    /// `m` or `rad`.
+    pub unit: String,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ParamInfo {
+    pub name: String,
+    /// SI unit, e.g. `kg/s^2`.
+    pub unit: String,
+    /// Default value from the model file, SI.
+    pub default: f64,
+    /// Optimisation bounds, SI.
+    pub bounds: Option<(f64, f64)>,
+}
+
+/// A model evaluated through a [`Tape`]: the interpreted counterpart of a generated model.
+///
+/// The register file sits behind a `Mutex` so the model is `Sync` (the lock is uncontended
+/// in normal use; give each thread its own clone for parallel sweeps).
+#[derive(Debug)]
+pub struct TapeModel {
+    info: ModelInfo,
+    tape: Tape,
+    params: Vec<f64>,
+    regs: Mutex<Vec<f64>>,
+}
+
+impl Clone for TapeModel {
+    fn clone(&self) -> TapeModel {
+        TapeModel {
+            info: self.info.clone(),
+            tape: self.tape.clone(),
+            params: self.params.clone(),
+            regs: Mutex::new(self.tape.scratch()),
+        }
+    }
+}
+
+impl TapeModel {
+    /// A model at its default parameter values; checks the tape against the names.
+    pub fn new(info: ModelInfo, tape: Tape) -> Result<TapeModel, TapeError> {
+        tape.check()?;
+        if info.params.len() != tape.n_params as usize || info.coords.len() != tape.n_coords as usize {
+            return Err(TapeError(format!(
+                "the names give {} parameters and {} coordinates, the tape {} and {}",
+                info.params.len(),
+                info.coords.len(),
+                tape.n_params,
+                tape.n_coords
+            )));
+        }
+        if info.speed.is_some_and(|s| s >= info.params.len()) {
+            return Err(TapeError("the speed index is not a parameter".to_string()));
+        }
+        let params = info.params.iter().map(|p| p.default).collect();
+        let regs = Mutex::new(tape.scratch());
+        Ok(TapeModel { info, tape, params, regs })
+    }
+    pub fn info(&self) -> &ModelInfo {
+        &self.info
+    }
+    pub fn tape(&self) -> &Tape {
+        &self.tape
+    }
+    /// Current parameter values, SI, in declaration order.
+    pub fn params(&self) -> &[f64] {
+        &self.params
+    }
+    fn regs(&self) -> std::sync::MutexGuard<'_, Vec<f64>> {
+        // A panic while the lock was held cannot leave the registers inconsistent: every
+        // evaluation reloads its inputs.
+        self.regs.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
+    }
+}
+
+impl Model for TapeModel {
+    fn name(&self) -> &str {
+        &self.info.name
+    }
+    fn n_coords(&self) -> usize {
+        self.info.coords.len()
+    }
+    fn coord_name(&self, i: usize) -> &str {
+        &self.info.coords[i].name
+    }
+    fn coord_unit(&self, i: usize) -> &str {
+        &self.info.coords[i].unit
+    }
+    fn n_params(&self) -> usize {
+        self.info.params.len()
+    }
+    fn param_name(&self, i: usize) -> &str {
+        &self.info.params[i].name
+    }
+    fn param_unit(&self, i: usize) -> &str {
+        &self.info.params[i].unit
+    }
+    fn param(&self, i: usize) -> f64 {
+        self.params[i]
+    }
+    fn set_param(&mut self, i: usize, value: f64) {
+        self.params[i] = value;
+    }
+    fn speed_index(&self) -> Option<usize> {
+        self.info.speed
+    }
+}
+
+impl SecondOrder for TapeModel {
+    fn mass_into(&self, t: f64, q: &[f64], m: &mut [f64]) {
+        self.tape.mass_into(&mut self.regs(), &self.params, t, q, m);
+    }
+    fn forcing_into(&self, t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
+        self.tape.forcing_into(&mut self.regs(), &self.params, t, q, qd, h);
+    }
+}
+
+impl Linear for TapeModel {
+    fn linear_into(&self, m: &mut [f64], b: &mut [f64], c: &mut [f64]) {
+        self.tape.linear_into(&mut self.regs(), &self.params, m, b, c);
+    }
+    fn linear_param_derivative_into(&self, p: usize, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+        self.tape.linear_param_derivative_into(&mut self.regs(), &self.params, p, dm, db, dc);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A one-coordinate oscillator with an amplitude-dependent mass, by hand:
+    /// params (k, c), M = 1 + q², h = −k q − c q̇ + sin t; linear M = 1, B = c, C = k;
+    /// ∂/∂k: C = 1, ∂/∂c: B = 1.
+    fn oscillator() -> Tape {
+        // regs: 0 k, 1 c, 2 q, 3 qd, 4 t, 5 const 1.0, temps from 6.
+        use Instr::*;
+        Tape {
+            n_params: 2,
+            n_coords: 1,
+            consts: vec![1.0],
+            n_regs: 10,
+            tables: Vec::new(),
+            mass: Block { instrs: vec![Powi(6, 2, 2), Add(7, 5, 6), Store { buf: 0, idx: 0, src: 7 }] },
+            forcing: Block {
+                instrs: vec![
+                    Mul(6, 0, 2),
+                    Neg(6, 6),
+                    Mul(7, 1, 3),
+                    Sub(6, 6, 7),
+                    Sin(8, 4),
+                    Add(6, 6, 8),
+                    Store { buf: 0, idx: 0, src: 6 },
+                ],
+            },
+            linear: Block {
+                instrs: vec![
+                    Store { buf: 0, idx: 0, src: 5 },
+                    Store { buf: 1, idx: 0, src: 1 },
+                    Store { buf: 2, idx: 0, src: 0 },
+                ],
+            },
+            dparam: vec![
+                Block { instrs: vec![Store { buf: 2, idx: 0, src: 5 }] },
+                Block { instrs: vec![Store { buf: 1, idx: 0, src: 5 }] },
+            ],
+        }
+    }
+
+    fn info() -> ModelInfo {
+        let p = |name: &str, unit: &str, default| ParamInfo { name: name.into(), unit: unit.into(), default, bounds: None };
+        ModelInfo {
+            name: "osc".into(),
+            title: String::new(),
+            coords: vec![CoordInfo { name: "x".into(), unit: "m".into() }],
+            params: vec![p("k", "kg/s^2", 4.0), p("c", "kg/s", 0.5)],
+            speed: None,
+        }
+    }
+
+    #[test]
+    fn evaluates_the_hand_written_oscillator() {
+        let mut model = TapeModel::new(info(), oscillator()).unwrap();
+        model.set_param_by_name("k", 3.0).unwrap();
+        let (mut m, mut h) = ([0.0], [0.0]);
+        model.mass_into(0.0, &[2.0], &mut m);
+        // M = 1 + 2² = 5, exact in floating point.
+        assert_eq!(m[0], 5.0);
+        model.forcing_into(0.5, &[2.0], &[-1.0], &mut h);
+        // h = −3·2 − 0.5·(−1) + sin 0.5, the same operations in the same order: bitwise.
+        assert_eq!(h[0], -6.0 + 0.5 + 0.5f64.sin());
+        let lin = crate::LinearExt::linear(&model);
+        assert_eq!((lin.m[(0, 0)], lin.b[(0, 0)], lin.c[(0, 0)]), (1.0, 0.5, 3.0));
+        let dk = crate::LinearExt::linear_param_derivative(&model, 0);
+        assert_eq!((dk.m[(0, 0)], dk.b[(0, 0)], dk.c[(0, 0)]), (0.0, 0.0, 1.0));
+    }
+
+    #[test]
+    fn json_round_trip_keeps_the_tape() {
+        let tape = oscillator();
+        let text = serde_json::to_string(&tape).unwrap();
+        let back: Tape = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, tape);
+    }
+
+    #[test]
+    fn check_rejects_bad_registers_and_stores() {
+        let mut t = oscillator();
+        // The mass may not read q̇ (register 3).
+        t.mass.instrs.insert(0, Instr::Neg(9, 3));
+        assert!(t.check().unwrap_err().0.contains("mass block, instruction 0"));
+
+        let mut t = oscillator();
+        // A read of a temporary that nothing in the block has written.
+        t.linear.instrs.push(Instr::Store { buf: 0, idx: 0, src: 9 });
+        assert!(t.check().is_err());
+
+        let mut t = oscillator();
+        t.forcing.instrs.push(Instr::Store { buf: 0, idx: 1, src: 6 });
+        assert!(t.check().unwrap_err().0.contains("stores outside"));
+
+        let mut t = oscillator();
+        t.forcing.instrs.push(Instr::Neg(2, 6));
+        assert!(t.check().unwrap_err().0.contains("not a temporary"));
+        assert!(TapeModel::new(info(), t).is_err());
+    }
+}
