@@ -14,8 +14,33 @@
 //! After construction holds: a child's id is always smaller than its parent's, so the ids
 //! `0..arena.len()` are a topological order (evaluation loops over them in order).
 //! Differentiation is memoised on `(node, variable)`.
+//!
+//! Further canonical rules (see the unit tests in `tests/sym_canonical.rs`):
+//!
+//! - odd functions take the sign out of a negative argument (`sin(-x) -> -sin(x)`, likewise
+//!   `tan`, `tanh`, `atan`, `sign`), even ones drop it (`cos(-x) -> cos(x)`, `abs(-x) -> abs(x)`).
+//!   "Negative" is decided by [`Arena::is_negative_form`], which picks exactly one of `a` and
+//!   `-a` for every non-zero `a`, so the rule cannot loop;
+//! - in a sum, `c R sin(u)^2 + c R cos(u)^2 -> c R` when both terms carry the same numeric
+//!   coefficient `c` and the same remaining factors `R`;
+//! - constants fold only when the result is finite (`ln(0)`, `0^-1` stay symbolic and evaluate to
+//!   their IEEE values), so every `Num` node holds a finite value unless the caller passed one.
+//!
+//! Submodules: [`print`] (readable text and LaTeX), [`taylor`] (expansion to second order,
+//! coefficients, free variables), [`schedule`] (the evaluation order read by the emitters),
+//! [`table`] (tabulated piecewise-linear functions).
 
 use std::collections::HashMap;
+use std::fmt;
+
+pub mod print;
+pub mod schedule;
+pub mod table;
+pub mod taylor;
+
+pub use print::latex_symbol;
+pub use schedule::{schedule, Schedule};
+pub use table::{Interp, Table, TableId};
 
 /// An expression: an index into its [`Arena`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -48,6 +73,15 @@ pub enum Func {
     Abs,
     /// sign(x): −1, 0 or 1 (the derivative of `abs`).
     Sign,
+    Tanh,
+    /// The principal arc tangent, in (−π/2, π/2).
+    Atan,
+    /// relu(x) = max(x, 0): `x` if `x > 0`, else `0` (NaN stays NaN). Dead bands and one-sided
+    /// contacts are built from it; its derivative is [`Func::Heaviside`].
+    Relu,
+    /// heaviside(x) = 1 if `x > 0`, 0 if `x <= 0` (so `heaviside(0) = 0`), NaN stays NaN. Its
+    /// derivative is taken as 0 (it is one almost everywhere).
+    Heaviside,
 }
 
 impl Func {
@@ -68,7 +102,49 @@ impl Func {
                     0.0
                 }
             }
+            Func::Tanh => x.tanh(),
+            Func::Atan => x.atan(),
+            Func::Relu => {
+                if x > 0.0 {
+                    x
+                } else if x <= 0.0 {
+                    0.0
+                } else {
+                    x
+                }
+            }
+            Func::Heaviside => {
+                if x > 0.0 {
+                    1.0
+                } else if x <= 0.0 {
+                    0.0
+                } else {
+                    x
+                }
+            }
         }
+    }
+    /// All functions, in declaration order (for tests and emitters that tabulate them).
+    pub const ALL: [Func; 11] = [
+        Func::Sin,
+        Func::Cos,
+        Func::Tan,
+        Func::Exp,
+        Func::Ln,
+        Func::Abs,
+        Func::Sign,
+        Func::Tanh,
+        Func::Atan,
+        Func::Relu,
+        Func::Heaviside,
+    ];
+    /// Whether `f(-x) = -f(x)`.
+    pub fn is_odd(self) -> bool {
+        matches!(self, Func::Sin | Func::Tan | Func::Sign | Func::Tanh | Func::Atan)
+    }
+    /// Whether `f(-x) = f(x)`.
+    pub fn is_even(self) -> bool {
+        matches!(self, Func::Cos | Func::Abs)
     }
     pub fn name(self) -> &'static str {
         match self {
@@ -79,6 +155,10 @@ impl Func {
             Func::Ln => "ln",
             Func::Abs => "abs",
             Func::Sign => "sign",
+            Func::Tanh => "tanh",
+            Func::Atan => "atan",
+            Func::Relu => "relu",
+            Func::Heaviside => "heaviside",
         }
     }
 }
@@ -95,7 +175,52 @@ pub enum Node {
     Mul(Box<[ExprId]>),
     Pow(ExprId, ExprId),
     Func(Func, ExprId),
+    /// A tabulated function of the argument: `arena.tables()[id]` evaluated at it (see
+    /// [`Table::eval`] for the rule every backend follows).
+    Table(TableId, ExprId),
 }
+
+impl Node {
+    /// Calls `f` on every child of the node, in order (base before exponent).
+    pub fn for_each_child(&self, mut f: impl FnMut(ExprId)) {
+        match self {
+            Node::Num(_) | Node::Var(_) => {}
+            Node::Add(cs) | Node::Mul(cs) => cs.iter().for_each(|&c| f(c)),
+            Node::Pow(a, b) => {
+                f(*a);
+                f(*b);
+            }
+            Node::Func(_, a) | Node::Table(_, a) => f(*a),
+        }
+    }
+    /// The children of the node, in order (base before exponent).
+    pub fn children(&self) -> Vec<ExprId> {
+        let mut v = Vec::new();
+        self.for_each_child(|c| v.push(c));
+        v
+    }
+}
+
+/// Errors of the symbolic engine: bad tables, expansions that do not exist.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SymError {
+    /// A table was rejected when added to the arena.
+    Table { name: String, reason: String },
+    /// An expansion does not exist at the point (a pole or a logarithm of zero), or the order
+    /// is not supported.
+    Taylor { expr: String, reason: String },
+}
+
+impl fmt::Display for SymError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SymError::Table { name, reason } => write!(f, "table `{name}`: {reason}"),
+            SymError::Taylor { expr, reason } => write!(f, "cannot expand `{expr}`: {reason}"),
+        }
+    }
+}
+
+impl std::error::Error for SymError {}
 
 /// The arena of hash-consed expressions.
 #[derive(Debug, Default, Clone)]
@@ -105,6 +230,9 @@ pub struct Arena {
     var_names: Vec<String>,
     var_by_name: HashMap<String, VarId>,
     diff_memo: HashMap<(ExprId, VarId), ExprId>,
+    tables: Vec<Table>,
+    table_memo: HashMap<table::TableKey, TableId>,
+    slope_memo: HashMap<TableId, TableId>,
 }
 
 impl Arena {
@@ -231,6 +359,9 @@ impl Arena {
                 },
             }
         }
+        if let Some(terms) = self.pythagoras(&coeffs, constant) {
+            return self.add(&terms);
+        }
         let mut out: Vec<ExprId> = Vec::with_capacity(coeffs.len() + 1);
         for (rest, c) in coeffs {
             if c != 0.0 {
@@ -248,6 +379,57 @@ impl Arena {
             _ => self.intern(Node::Add(out.into())),
         }
     }
+    /// `c R sin(u)^2 + c R cos(u)^2 -> c R`: finds one such pair among the combined terms
+    /// `(rest, coefficient)` and returns the rewritten term list, or `None`. Every rewrite removes
+    /// a `sin(u)^2` factor, so the caller's re-addition terminates. Only looks nodes up (never
+    /// creates the partner), so sums without the pair cost a few hash look-ups.
+    fn pythagoras(&mut self, coeffs: &[(ExprId, f64)], constant: f64) -> Option<Vec<ExprId>> {
+        let index: HashMap<ExprId, usize> = coeffs.iter().enumerate().map(|(i, &(r, _))| (r, i)).collect();
+        let two = *self.memo.get(&Node::Num(2.0f64.to_bits()))?;
+        for (i, &(rest, c)) in coeffs.iter().enumerate() {
+            if c == 0.0 {
+                continue;
+            }
+            let factors: Vec<ExprId> = match self.node(rest) {
+                Node::Mul(fs) => fs.to_vec(),
+                _ => vec![rest],
+            };
+            for (p, &f) in factors.iter().enumerate() {
+                let Node::Pow(s, k) = *self.node(f) else { continue };
+                let Node::Func(Func::Sin, u) = *self.node(s) else { continue };
+                if k != two {
+                    continue;
+                }
+                let Some(&cos_u) = self.memo.get(&Node::Func(Func::Cos, u)) else { continue };
+                let Some(&cos2) = self.memo.get(&Node::Pow(cos_u, two)) else { continue };
+                let mut partner_factors = factors.clone();
+                partner_factors[p] = cos2;
+                partner_factors.sort();
+                let partner = if partner_factors.len() == 1 {
+                    Some(cos2)
+                } else {
+                    self.memo.get(&Node::Mul(partner_factors.into())).copied()
+                };
+                let Some(j) = partner.and_then(|q| index.get(&q).copied()) else { continue };
+                if coeffs[j].1 != c {
+                    continue;
+                }
+                let others: Vec<ExprId> = factors.iter().enumerate().filter(|&(q, _)| q != p).map(|(_, &g)| g).collect();
+                let r = self.mul(&others);
+                let mut terms = Vec::with_capacity(coeffs.len());
+                terms.push(self.scale(c, r));
+                for (q, &(rest_q, c_q)) in coeffs.iter().enumerate() {
+                    if q != i && q != j && c_q != 0.0 {
+                        terms.push(self.scale(c_q, rest_q));
+                    }
+                }
+                terms.push(self.num(constant));
+                return Some(terms);
+            }
+        }
+        None
+    }
+
     pub fn add2(&mut self, a: ExprId, b: ExprId) -> ExprId {
         self.add(&[a, b])
     }
@@ -267,7 +449,8 @@ impl Arena {
         match self.node(e) {
             Node::Pow(b, x) => match self.as_num(*x) {
                 Some(k) => (*b, Some(k)),
-                None => (e, None),
+                // x^y is its own base: x^y * x^y -> (x^y)^2.
+                None => (e, Some(1.0)),
             },
             _ => (e, Some(1.0)),
         }
@@ -306,16 +489,26 @@ impl Arena {
             return self.zero();
         }
         let mut out = symbolic;
+        let mut reflatten = false;
         for (base, k) in powers {
             if k != 0.0 {
                 let k = self.num(k);
                 let p = self.pow(base, k);
                 match self.node(p) {
-                    // x^k folded to a number or re-expanded into a product: fold it in.
+                    // x^k folded to a number: fold it in.
                     Node::Num(b) => coeff *= f64::from_bits(*b),
+                    // Re-expanded into a product (sqrt(x y)^2 -> x y): flatten it again.
+                    Node::Mul(_) => {
+                        reflatten = true;
+                        out.push(p)
+                    }
                     _ => out.push(p),
                 }
             }
+        }
+        if reflatten {
+            out.push(self.num(coeff));
+            return self.mul(&out);
         }
         out.sort();
         // A number times a single sum is distributed, as in SymPy: 2(x + y) -> 2x + 2y, so
@@ -353,7 +546,7 @@ impl Arena {
     pub fn pow(&mut self, base: ExprId, exp: ExprId) -> ExprId {
         let (b, k) = (self.as_num(base), self.as_num(exp));
         match (b, k) {
-            (Some(b), Some(k)) => return self.num(b.powf(k)),
+            (Some(b), Some(k)) if pow_f64(b, k).is_finite() => return self.num(pow_f64(b, k)),
             (_, Some(k)) if k == 0.0 => return self.one(),
             (_, Some(k)) if k == 1.0 => return base,
             (Some(b), _) if b == 1.0 => return self.one(),
@@ -388,14 +581,85 @@ impl Arena {
     }
     pub fn func(&mut self, f: Func, a: ExprId) -> ExprId {
         if let Some(x) = self.as_num(a) {
-            return self.num(f.apply(x));
+            let y = f.apply(x);
+            if y.is_finite() {
+                return self.num(y);
+            }
+            return self.intern(Node::Func(f, a));
+        }
+        if (f.is_odd() || f.is_even()) && self.is_negative_form(a) {
+            let minus_a = self.neg(a);
+            let fa = self.func(f, minus_a);
+            return if f.is_odd() { self.neg(fa) } else { fa };
         }
         match (f, self.node(a).clone()) {
             (Func::Ln, Node::Func(Func::Exp, x)) => return x,
-            (Func::Abs, Node::Func(Func::Abs, _)) => return a,
+            (Func::Abs | Func::Relu, Node::Func(Func::Abs | Func::Relu, _)) => return a,
+            (Func::Sign | Func::Heaviside, Node::Func(Func::Heaviside, _)) => return a,
             _ => {}
         }
         self.intern(Node::Func(f, a))
+    }
+
+    /// Whether `a` counts as negative for the sign rules of odd and even functions: a negative
+    /// number, a product with a negative coefficient, or a sum whose term with the
+    /// smallest-id coefficient-free part has a negative coefficient. For every non-zero `a`
+    /// exactly one of `a` and `-a` is negative in this sense (negation keeps the
+    /// coefficient-free parts and flips every coefficient).
+    pub fn is_negative_form(&mut self, a: ExprId) -> bool {
+        match self.node(a).clone() {
+            Node::Num(b) => f64::from_bits(b) < 0.0,
+            Node::Mul(fs) => self.as_num(fs[0]).is_some_and(|c| c < 0.0),
+            Node::Add(ts) => {
+                let mut lead: Option<(ExprId, f64)> = None;
+                for &t in ts.iter() {
+                    if let (c, Some(rest)) = self.split_coeff(t) {
+                        if lead.is_none_or(|(r, _)| rest < r) {
+                            lead = Some((rest, c));
+                        }
+                    }
+                }
+                lead.is_some_and(|(_, c)| c < 0.0)
+            }
+            _ => false,
+        }
+    }
+    pub fn tan(&mut self, a: ExprId) -> ExprId {
+        self.func(Func::Tan, a)
+    }
+    pub fn exp(&mut self, a: ExprId) -> ExprId {
+        self.func(Func::Exp, a)
+    }
+    pub fn ln(&mut self, a: ExprId) -> ExprId {
+        self.func(Func::Ln, a)
+    }
+    pub fn abs(&mut self, a: ExprId) -> ExprId {
+        self.func(Func::Abs, a)
+    }
+    pub fn tanh(&mut self, a: ExprId) -> ExprId {
+        self.func(Func::Tanh, a)
+    }
+    pub fn atan(&mut self, a: ExprId) -> ExprId {
+        self.func(Func::Atan, a)
+    }
+    pub fn relu(&mut self, a: ExprId) -> ExprId {
+        self.func(Func::Relu, a)
+    }
+    pub fn heaviside(&mut self, a: ExprId) -> ExprId {
+        self.func(Func::Heaviside, a)
+    }
+    /// max(a, b) = a + relu(b − a) (exact in real arithmetic; no extra node kind, so every
+    /// backend that evaluates `relu` evaluates `max`).
+    pub fn max(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let d = self.sub(b, a);
+        let r = self.relu(d);
+        self.add(&[a, r])
+    }
+    /// min(a, b) = a − relu(a − b).
+    pub fn min(&mut self, a: ExprId, b: ExprId) -> ExprId {
+        let d = self.sub(a, b);
+        let r = self.relu(d);
+        self.sub(a, r)
     }
     pub fn sin(&mut self, a: ExprId) -> ExprId {
         self.func(Func::Sin, a)
@@ -474,9 +738,34 @@ impl Arena {
                         Func::Exp => e,
                         Func::Ln => self.powi(a, -1),
                         Func::Abs => self.func(Func::Sign, a),
-                        Func::Sign => self.zero(),
+                        Func::Sign | Func::Heaviside => self.zero(),
+                        Func::Tanh => {
+                            // tanh' = 1 − tanh²
+                            let t2 = self.powi(e, 2);
+                            let one = self.one();
+                            self.sub(one, t2)
+                        }
+                        Func::Atan => {
+                            // atan' = 1 / (1 + a²)
+                            let a2 = self.powi(a, 2);
+                            let one = self.one();
+                            let s = self.add(&[one, a2]);
+                            self.powi(s, -1)
+                        }
+                        Func::Relu => self.heaviside(a),
                     };
                     self.mul(&[outer, da])
+                }
+            }
+            Node::Table(t, a) => {
+                let da = self.diff(a, v);
+                match self.slope_table(t) {
+                    Some(s) if !self.is_zero(da) => {
+                        let outer = self.apply_table(s, a);
+                        self.mul(&[outer, da])
+                    }
+                    // A step table is piecewise constant: derivative 0 almost everywhere.
+                    _ => self.zero(),
                 }
             }
         };
@@ -521,6 +810,10 @@ impl Arena {
                 let a = self.subs_memo(a, map, memo);
                 self.func(f, a)
             }
+            Node::Table(t, a) => {
+                let a = self.subs_memo(a, map, memo);
+                self.apply_table(t, a)
+            }
         };
         memo.insert(e, r);
         r
@@ -543,7 +836,7 @@ impl Arena {
                 }
                 Node::Add(cs) | Node::Mul(cs) => stack.extend_from_slice(cs),
                 Node::Pow(a, b) => stack.extend([*a, *b]),
-                Node::Func(_, a) => stack.push(*a),
+                Node::Func(_, a) | Node::Table(_, a) => stack.push(*a),
             }
         }
         false
@@ -566,7 +859,7 @@ impl Arena {
             match self.node(x) {
                 Node::Add(cs) | Node::Mul(cs) => stack.extend_from_slice(cs),
                 Node::Pow(a, b) => stack.extend([*a, *b]),
-                Node::Func(_, a) => stack.push(*a),
+                Node::Func(_, a) | Node::Table(_, a) => stack.push(*a),
                 _ => {}
             }
         }
@@ -582,6 +875,7 @@ impl Arena {
                 Node::Mul(fs) => fs.iter().map(|f| val[f.index()]).product(),
                 Node::Pow(b, x) => pow_f64(val[b.index()], val[x.index()]),
                 Node::Func(f, a) => f.apply(val[a.index()]),
+                Node::Table(t, a) => self.tables[t.index()].eval(val[a.index()]),
             };
         }
         es.iter().map(|e| val[e.index()]).collect()

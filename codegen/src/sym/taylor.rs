@@ -1,0 +1,1 @@
+//! Expansion to second order about a point (in progress).
