@@ -1,13 +1,29 @@
 //! rail-runtime: what a derived model runs on.
 //!
 //! - [`model`]: the traits generated and interpreted models implement.
+//! - [`eigen`]: eigen-analysis of the linear equations (first-order form, balanced QR).
+//! - [`stability`]: stability margin and critical speed.
+//! - [`locus`]: root loci over speed with mode tracking, CSV and SVG.
+//! - [`shift`]: shift of roots.
+//! - [`sensitivity`]: eigenvalue sensitivities to every parameter.
+//! - [`subsystems`]: independent blocks and the mirror-symmetric split.
+//! - [`lyapunov`]: force structure, Lyapunov equation, Verbitskii's condition.
 //! - [`elementary`]: sign, relu, heaviside and tables, as every backend evaluates them.
 //! - [`tape`]: the interpreted tape and [`tape::TapeModel`].
 //! - [`first_order`]: the first-order right-hand side `ẋ = (q̇, M⁻¹h)` (LU, no allocation).
+//! - [`reference`]: hand-assembled linear models from the seeds (test and bench oracles).
 
+pub mod eigen;
 pub mod elementary;
 pub mod first_order;
+pub mod locus;
+pub mod lyapunov;
 pub mod model;
+pub mod reference;
+pub mod sensitivity;
+pub mod shift;
+pub mod stability;
+pub mod subsystems;
 pub mod tape;
 
 pub use model::{Linear, LinearExt, LinearMatrices, Model, SecondOrder};

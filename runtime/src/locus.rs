@@ -1,0 +1,370 @@
+//! Root loci over speed with mode tracking.
+//!
+//! After [`root_locus`]: the roots at every speed of a uniform grid, arranged in branches so that
+//! a branch follows one mode. Roots are matched between neighbouring speeds by eigenvector
+//! similarity, not by sorting: the score of a pair is `|v_prevᴴ v_new|` (unit state vectors)
+//! minus the relative distance `|λ_new − λ_prev| / (|λ_prev| + |λ_new|)`, which separates a
+//! root from its conjugate (same vector up to conjugation, distant eigenvalue); pairs are
+//! assigned greedily by decreasing score. Each branch is labelled by the dominant coordinates
+//! of its mode at the first speed. CSV ([`Locus::to_csv`]) and SVG ([`Locus::to_svg`]:
+//! the root locus coloured by speed beside h_max against speed) are built from the result.
+
+use std::fmt;
+
+use nalgebra::DMatrix;
+use plotters::prelude::*;
+use serde::Serialize;
+
+use crate::eigen::{AnalysisError, C64, Mode, Vectors, eig_linear, root_order};
+use crate::model::{Linear, LinearExt};
+use crate::stability::DEFAULT_SPEED_RANGE;
+
+/// How [`root_locus`] samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LocusOptions {
+    /// Speed range; `None`: [`DEFAULT_SPEED_RANGE`].
+    pub range: Option<(f64, f64)>,
+    /// Number of speeds including both ends (at least 2).
+    pub points: usize,
+}
+
+impl Default for LocusOptions {
+    fn default() -> Self {
+        LocusOptions { range: None, points: 200 }
+    }
+}
+
+/// One tracked root over the speeds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Branch {
+    /// Dominant coordinates at the first speed, e.g. `y1+psi1`, with a `#k` index.
+    pub label: String,
+    pub re: Vec<f64>,
+    pub im: Vec<f64>,
+}
+
+/// A root locus (`rail locus --json`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Locus {
+    pub parameter: String,
+    pub unit: String,
+    pub speeds: Vec<f64>,
+    pub h_max: Vec<f64>,
+    pub branches: Vec<Branch>,
+}
+
+/// Matches `new` roots to `prev` ones: `result[i]` is the index in `new` of the continuation
+/// of branch i (see the module docs for the score).
+pub fn match_roots(
+    prev_values: &[C64],
+    prev_vectors: &DMatrix<C64>,
+    values: &[C64],
+    vectors: &DMatrix<C64>,
+) -> Vec<usize> {
+    let n = values.len();
+    let similarity = prev_vectors.adjoint() * vectors;
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::with_capacity(n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let dist =
+                (values[j] - prev_values[i]).norm() / (prev_values[i].norm() + values[j].norm() + f64::MIN_POSITIVE);
+            pairs.push((similarity[(i, j)].norm() - dist, i, j));
+        }
+    }
+    pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then_with(|| a.1.cmp(&b.1)).then_with(|| a.2.cmp(&b.2)));
+    let (mut taken_i, mut taken_j) = (vec![false; n], vec![false; n]);
+    let mut result = vec![usize::MAX; n];
+    let mut left = n;
+    for (_, i, j) in pairs {
+        if left == 0 {
+            break;
+        }
+        if !taken_i[i] && !taken_j[j] {
+            taken_i[i] = true;
+            taken_j[j] = true;
+            result[i] = j;
+            left -= 1;
+        }
+    }
+    result
+}
+
+/// The root locus of a model over its speed (parameters restored afterwards).
+pub fn root_locus<T: Linear + ?Sized>(model: &mut T, opts: &LocusOptions) -> Result<Locus, AnalysisError> {
+    let p = model.speed_index().ok_or_else(|| AnalysisError::NoSpeedParameter { model: model.name().to_string() })?;
+    let (lo, hi) = opts.range.unwrap_or(DEFAULT_SPEED_RANGE);
+    if !(lo.is_finite() && hi.is_finite()) || lo >= hi {
+        return Err(AnalysisError::BadRange { lo, hi, reason: "need finite lo < hi" });
+    }
+    if opts.points < 2 {
+        return Err(AnalysisError::BadInput(format!("a locus needs at least 2 points, got {}", opts.points)));
+    }
+    let original = model.param(p);
+    let result = trace(model, p, lo, hi, opts.points);
+    model.set_param(p, original);
+    result
+}
+
+fn trace<T: Linear + ?Sized>(model: &mut T, p: usize, lo: f64, hi: f64, points: usize) -> Result<Locus, AnalysisError> {
+    let speeds: Vec<f64> = (0..points).map(|k| lo + (hi - lo) * k as f64 / (points - 1) as f64).collect();
+    let coords = model.coord_names();
+    let mut branches: Vec<Branch> = Vec::new();
+    let mut h_max = Vec::with_capacity(points);
+    let mut prev: Option<(Vec<C64>, DMatrix<C64>)> = None;
+    for &v in &speeds {
+        model.set_param(p, v);
+        let e = eig_linear(&model.linear(), Vectors::Right).map_err(|err| err.at_speed(v))?;
+        h_max.push(e.h_max());
+        let vectors = e.right.expect("right vectors were asked for");
+        let (values, vectors) = match prev {
+            None => {
+                // First speed: branches in root order, labelled by their modes.
+                let mut idx: Vec<usize> = (0..e.values.len()).collect();
+                idx.sort_by(|&a, &b| root_order(&e.values[a], &e.values[b]));
+                let n = coords.len();
+                for (k, &j) in idx.iter().enumerate() {
+                    let q: Vec<C64> = (0..n).map(|i| vectors[(i, j)]).collect();
+                    let mode = Mode::from_vector(&q, &coords);
+                    branches.push(Branch {
+                        label: format!("{}#{}", mode.dominant.join("+"), k + 1),
+                        re: Vec::with_capacity(points),
+                        im: Vec::with_capacity(points),
+                    });
+                }
+                let values: Vec<C64> = idx.iter().map(|&j| e.values[j]).collect();
+                let vecs = DMatrix::from_fn(vectors.nrows(), idx.len(), |i, k| vectors[(i, idx[k])]);
+                (values, vecs)
+            }
+            Some((pv, pvec)) => {
+                let m = match_roots(&pv, &pvec, &e.values, &vectors);
+                let values: Vec<C64> = m.iter().map(|&j| e.values[j]).collect();
+                let vecs = DMatrix::from_fn(vectors.nrows(), m.len(), |i, k| vectors[(i, m[k])]);
+                (values, vecs)
+            }
+        };
+        for (b, z) in branches.iter_mut().zip(&values) {
+            b.re.push(z.re);
+            b.im.push(z.im);
+        }
+        prev = Some((values, vectors));
+    }
+    Ok(Locus {
+        parameter: model.param_name(p).to_string(),
+        unit: model.param_unit(p).to_string(),
+        speeds,
+        h_max,
+        branches,
+    })
+}
+
+/// Speed colour: blue (low) to red (high).
+fn speed_colour(t: f64) -> RGBColor {
+    let t = t.clamp(0.0, 1.0);
+    RGBColor((40.0 + 215.0 * t) as u8, (60.0 + 60.0 * (1.0 - (2.0 * t - 1.0).abs())) as u8, (255.0 * (1.0 - t)) as u8)
+}
+
+/// Number of colour bands along a branch in the SVG.
+const COLOUR_BANDS: usize = 16;
+
+impl Locus {
+    /// Long-format CSV: `branch,label,speed,re,im,freq_hz,damping_ratio`.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from("branch,label,speed,re,im,freq_hz,damping_ratio\n");
+        for (k, b) in self.branches.iter().enumerate() {
+            for (i, v) in self.speeds.iter().enumerate() {
+                let z = C64::new(b.re[i], b.im[i]);
+                let zeta = if z.norm() > 0.0 { -z.re / z.norm() } else { 0.0 };
+                let fr = z.im.abs() / (2.0 * std::f64::consts::PI);
+                s.push_str(&format!("{},{},{v},{},{},{fr},{zeta}\n", k + 1, b.label, z.re, z.im));
+            }
+        }
+        s
+    }
+
+    /// SVG: left, the oscillatory branches (those with Im λ > 0 somewhere; real roots are left
+    /// out so fast decaying ones do not squash the picture) in the upper half-plane, coloured
+    /// from blue (lowest speed) to red (highest); right, h_max against speed.
+    pub fn to_svg(&self) -> Result<String, AnalysisError> {
+        let mut out = String::new();
+        self.draw(&mut out).map_err(|e| AnalysisError::BadInput(format!("drawing the locus failed: {e}")))?;
+        Ok(out)
+    }
+
+    fn draw(&self, out: &mut String) -> Result<(), Box<dyn std::error::Error + '_>> {
+        let root = SVGBackend::with_string(out, (1200, 520)).into_drawing_area();
+        root.fill(&WHITE)?;
+        let (left, right) = root.split_horizontally(640);
+        let shown: Vec<&Branch> = self.branches.iter().filter(|b| b.im.iter().any(|&x| x > 0.0)).collect();
+        let pts = shown.iter().flat_map(|b| b.re.iter().zip(&b.im)).filter(|(_, im)| **im >= 0.0);
+        let (mut x0, mut x1, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+        for (re, im) in pts {
+            x0 = x0.min(*re);
+            x1 = x1.max(*re);
+            y1 = y1.max(*im);
+        }
+        if !x0.is_finite() {
+            (x0, x1, y1) = (-1.0, 1.0, 1.0);
+        }
+        let pad = 0.05 * (x1 - x0).max(1e-9);
+        let (lo, hi) = (self.speeds[0], *self.speeds.last().unwrap_or(&1.0));
+        let mut chart = ChartBuilder::on(&left)
+            .caption(
+                format!("root locus, {} {}..{} {} (blue → red)", self.parameter, lo, hi, self.unit),
+                ("sans-serif", 18),
+            )
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(60)
+            .build_cartesian_2d((x0 - pad).min(-pad)..(x1 + pad).max(pad), 0.0..y1 * 1.05 + 1e-9)?;
+        chart.configure_mesh().x_desc("Re λ, 1/s").y_desc("Im λ, rad/s").draw()?;
+        let n = self.speeds.len();
+        for b in &shown {
+            for band in 0..COLOUR_BANDS {
+                let (s, e) = (band * (n - 1) / COLOUR_BANDS, ((band + 1) * (n - 1) / COLOUR_BANDS).min(n - 1));
+                if e <= s {
+                    continue;
+                }
+                let colour = speed_colour((band as f64 + 0.5) / COLOUR_BANDS as f64);
+                let seg: Vec<(f64, f64)> = (s..=e).filter(|&i| b.im[i] >= 0.0).map(|i| (b.re[i], b.im[i])).collect();
+                chart.draw_series(LineSeries::new(seg, colour.stroke_width(2)))?;
+            }
+        }
+        let (h0, h1) = self.h_max.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &h| (a.min(h), b.max(h)));
+        let hpad = 0.05 * (h1 - h0).max(1e-9);
+        let mut hchart = ChartBuilder::on(&right)
+            .caption("stability margin h_max", ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(60)
+            .build_cartesian_2d(lo..hi, (h0 - hpad).min(-hpad)..(h1 + hpad).max(hpad))?;
+        hchart.configure_mesh().x_desc(format!("{}, {}", self.parameter, self.unit)).y_desc("h_max, 1/s").draw()?;
+        hchart.draw_series(LineSeries::new(
+            self.speeds.iter().copied().zip(self.h_max.iter().copied()),
+            BLACK.stroke_width(2),
+        ))?;
+        hchart.draw_series(LineSeries::new([(lo, 0.0), (hi, 0.0)], RED.stroke_width(1)))?;
+        root.present()?;
+        Ok(())
+    }
+}
+
+impl fmt::Display for Locus {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (lo, hi) = (self.speeds[0], self.speeds[self.speeds.len() - 1]);
+        writeln!(
+            f,
+            "root locus over {} {lo}..{hi} {} ({} points, {} branches)",
+            self.parameter,
+            self.unit,
+            self.speeds.len(),
+            self.branches.len()
+        )?;
+        write!(f, "{:<24} {:>22} {:>22}", "branch", format!("λ at {lo}"), format!("λ at {hi}"))?;
+        for b in &self.branches {
+            let last = b.re.len() - 1;
+            if b.im[0] < 0.0 {
+                continue; // one line per conjugate pair
+            }
+            write!(
+                f,
+                "\n{:<24} {:>10.4} {:+10.4}i {:>10.4} {:+10.4}i",
+                b.label, b.re[0], b.im[0], b.re[last], b.im[last]
+            )?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Model;
+    use crate::reference::HandModel;
+
+    #[test]
+    fn branches_follow_modes_across_a_crossing_of_imaginary_parts() {
+        // Two uncoupled oscillators whose frequencies cross as the speed grows:
+        // y: ω_y² = 100 fixed, ψ: ω_ψ² = V²·(100/50²) (equal at V = 50), light damping.
+        // Sorting by Im λ would swap the branches at V = 50; vector matching must not: the y
+        // branch keeps a mode in y and Im λ ≈ 10 rad/s over the whole range.
+        #[derive(Clone, Debug)]
+        struct Crossing(f64);
+        impl crate::model::Model for Crossing {
+            fn name(&self) -> &str {
+                "crossing"
+            }
+            fn n_coords(&self) -> usize {
+                2
+            }
+            fn coord_name(&self, i: usize) -> &str {
+                ["y", "psi"][i]
+            }
+            fn coord_unit(&self, _: usize) -> &str {
+                "m"
+            }
+            fn n_params(&self) -> usize {
+                1
+            }
+            fn param_name(&self, _: usize) -> &str {
+                "V"
+            }
+            fn param_unit(&self, _: usize) -> &str {
+                "m/s"
+            }
+            fn param(&self, _: usize) -> f64 {
+                self.0
+            }
+            fn set_param(&mut self, _: usize, v: f64) {
+                self.0 = v;
+            }
+            fn speed_index(&self) -> Option<usize> {
+                Some(0)
+            }
+        }
+        impl Linear for Crossing {
+            fn linear_into(&self, m: &mut [f64], b: &mut [f64], c: &mut [f64]) {
+                m.copy_from_slice(&[1.0, 0.0, 0.0, 1.0]);
+                b.copy_from_slice(&[0.2, 0.0, 0.0, 0.2]);
+                c.copy_from_slice(&[100.0, 0.0, 0.0, self.0 * self.0 * 100.0 / 2500.0]);
+            }
+            fn linear_param_derivative_into(&self, _: usize, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+                dm.fill(0.0);
+                db.fill(0.0);
+                dc.copy_from_slice(&[0.0, 0.0, 0.0, 2.0 * self.0 * 100.0 / 2500.0]);
+            }
+        }
+        let mut sys = Crossing(1.0);
+        let locus = root_locus(&mut sys, &LocusOptions { range: Some((20.0, 80.0)), points: 61 }).unwrap();
+        let y_branch = locus.branches.iter().find(|b| b.label.starts_with("y#") && b.im[0] > 0.0).unwrap();
+        // λ = −0.1 ± i sqrt(100 − 0.01) for the y oscillator at every speed.
+        let expected = (100.0f64 - 0.01).sqrt();
+        for im in &y_branch.im {
+            assert!((im - expected).abs() < 1e-9, "the y branch jumped: {im}");
+        }
+        assert_eq!(locus.branches.len(), 4);
+        let csv = locus.to_csv();
+        assert_eq!(csv.lines().count(), 1 + 4 * 61);
+        assert!(csv.starts_with("branch,label,speed,re,im,freq_hz,damping_ratio\n"));
+    }
+
+    #[test]
+    fn wheelset_locus_svg_and_h_max_agree_with_the_critical_speed() {
+        // h_max changes sign between the grid speeds around V_cr = sqrt(τ d r0/γ) ≈ 94.87 m/s
+        // (equal partial frequencies), and the SVG is a well-formed document.
+        let kx = 1.0e6 * 800.0 / 1500.0;
+        let mut w = HandModel::suspended_wheelset().with("kx", kx);
+        let locus = root_locus(&mut w, &LocusOptions { range: Some((80.0, 110.0)), points: 31 }).unwrap();
+        for (v, h) in locus.speeds.iter().zip(&locus.h_max) {
+            if *v < 94.8 {
+                assert!(*h < 0.0, "stable below V_cr: h({v}) = {h}");
+            }
+            if *v > 94.9 {
+                assert!(*h > 0.0, "unstable above V_cr: h({v}) = {h}");
+            }
+        }
+        let svg = locus.to_svg().unwrap();
+        assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+        assert!(svg.contains("root locus") && svg.contains("polyline"));
+        assert_eq!(w.speed(), 30.0, "speed restored");
+    }
+}

@@ -1,0 +1,484 @@
+//! Stability margin `h_max = max Re λ` and critical speed (seed stability-of-locomotives-and-
+//! cars: the undisturbed motion is asymptotically stable while every root has a negative real
+//! part; `h_max` is the reserve of stability).
+//!
+//! After [`critical_speed`] ran: `h_max` has been sampled on a uniform grid over the range,
+//! every change of stability between neighbouring samples has been bracketed and refined by
+//! Brent's method to the relative tolerance asked for, and each crossing carries its critical
+//! root (the root of largest real part there), its frequency, its wavelength `V / f` and its
+//! mode. `h_max` is a maximum over all roots, so the result does not depend on the order in
+//! which the eigen-solver returns them. "Unstable" means `h_max > neutral_tol`: marginally
+//! stable systems (undamped gyroscopic ones, rigid-body zero roots) count as stable and do not
+//! produce spurious crossings from rounding noise.
+
+use std::fmt;
+
+use serde::Serialize;
+
+use crate::eigen::{AnalysisError, Mode, Vectors, eig_linear, eigen_report};
+use crate::model::{Linear, LinearExt, LinearMatrices};
+
+/// Scan range of the forward speed when none is given, m/s: from walking pace to beyond
+/// high-speed service (150 m/s = 540 km/h).
+pub const DEFAULT_SPEED_RANGE: (f64, f64) = (1.0, 150.0);
+
+/// How [`critical_speed`] scans and refines.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CriticalOptions {
+    /// Scan range (lo, hi); `None`: [`DEFAULT_SPEED_RANGE`] for the speed.
+    pub range: Option<(f64, f64)>,
+    /// Number of grid points including both ends (at least 2). Two crossings closer than
+    /// one grid step can be missed: raise this for models with narrow unstable windows.
+    pub samples: usize,
+    /// Relative tolerance of each crossing (Brent's method stops when the bracket is narrower
+    /// than `rel_tol · |V|`).
+    pub rel_tol: f64,
+    /// `h_max` at or below this (1/s) counts as stable.
+    pub neutral_tol: f64,
+}
+
+impl Default for CriticalOptions {
+    fn default() -> Self {
+        CriticalOptions { range: None, samples: 100, rel_tol: 1e-9, neutral_tol: 1e-9 }
+    }
+}
+
+/// The stability margin `max Re λ` of the linear equations (eigenvalues only).
+pub fn stability_margin(lin: &LinearMatrices) -> Result<f64, AnalysisError> {
+    Ok(eig_linear(lin, Vectors::None)?.h_max())
+}
+
+/// The stability margin of a model at its current parameter values.
+pub fn stability_margin_of<T: Linear + ?Sized>(model: &T) -> Result<f64, AnalysisError> {
+    stability_margin(&model.linear()).map_err(|e| e.at_speed(model.speed()))
+}
+
+/// Whether stability is lost or regained as the scanned parameter increases.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CrossingKind {
+    Loss,
+    Regain,
+}
+
+/// One crossing of `h_max` through zero.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Crossing {
+    /// Value of the scanned parameter (the speed, m/s, unless another was scanned).
+    pub speed: f64,
+    pub kind: CrossingKind,
+    /// The critical root there.
+    pub re: f64,
+    pub im: f64,
+    pub frequency_hz: f64,
+    /// `V / f`, m: the wavelength of the motion along the track (`None` for a real root or a
+    /// model without forward speed).
+    pub wavelength_m: Option<f64>,
+    pub mode: Mode,
+}
+
+/// The result of a critical-speed scan (`rail critical --json`: `{"critical_speed": <m/s or
+/// null>, "frequency_hz", "crossings", "mode"}`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Critical {
+    /// Name of the scanned parameter (the speed parameter unless another was scanned).
+    pub parameter: String,
+    pub unit: String,
+    pub range: [f64; 2],
+    pub samples: usize,
+    /// The motion is already unstable at the low end of the range.
+    pub unstable_at_start: bool,
+    /// Lowest value at which stability is lost: the first loss crossing, or the low end of the
+    /// range when already unstable there (see `unstable_at_start`); `None`: stable over the
+    /// whole range.
+    pub critical_speed: Option<f64>,
+    pub frequency_hz: Option<f64>,
+    pub wavelength_m: Option<f64>,
+    pub mode: Option<Mode>,
+    /// Every loss and regain of stability, in increasing order.
+    pub crossings: Vec<Crossing>,
+}
+
+/// Scans the model's forward speed (see [`CriticalOptions`]); the model's parameters are
+/// restored afterwards.
+pub fn critical_speed<T: Linear + ?Sized>(model: &mut T, opts: &CriticalOptions) -> Result<Critical, AnalysisError> {
+    let p = model.speed_index().ok_or_else(|| AnalysisError::NoSpeedParameter { model: model.name().to_string() })?;
+    critical_value(model, p, opts)
+}
+
+/// Scans parameter `p` like [`critical_speed`] does the speed (`opts.range` is required
+/// unless `p` is the speed); the model's parameters are restored afterwards.
+pub fn critical_value<T: Linear + ?Sized>(
+    model: &mut T,
+    p: usize,
+    opts: &CriticalOptions,
+) -> Result<Critical, AnalysisError> {
+    if p >= model.n_params() {
+        return Err(AnalysisError::BadInput(format!(
+            "parameter index {p} out of range (the model has {})",
+            model.n_params()
+        )));
+    }
+    let (lo, hi) = match opts.range {
+        Some(r) => r,
+        None if Some(p) == model.speed_index() => DEFAULT_SPEED_RANGE,
+        None => {
+            return Err(AnalysisError::BadInput(format!(
+                "scanning `{}` needs a range (only the speed has a default)",
+                model.param_name(p)
+            )));
+        }
+    };
+    if !(lo.is_finite() && hi.is_finite()) {
+        return Err(AnalysisError::BadRange { lo, hi, reason: "not finite" });
+    }
+    if lo >= hi {
+        return Err(AnalysisError::BadRange { lo, hi, reason: "the low end must be below the high end" });
+    }
+    if opts.samples < 2 {
+        return Err(AnalysisError::BadInput(format!("at least 2 samples are needed, got {}", opts.samples)));
+    }
+    if !(opts.rel_tol > 0.0 && opts.rel_tol < 0.1) {
+        return Err(AnalysisError::BadInput(format!("rel_tol must be in (0, 0.1), got {}", opts.rel_tol)));
+    }
+    let original = model.param(p);
+    let result = scan(model, p, lo, hi, opts);
+    model.set_param(p, original);
+    result
+}
+
+fn scan<T: Linear + ?Sized>(
+    model: &mut T,
+    p: usize,
+    lo: f64,
+    hi: f64,
+    opts: &CriticalOptions,
+) -> Result<Critical, AnalysisError> {
+    let mut excess = |v: f64| -> Result<f64, AnalysisError> {
+        model.set_param(p, v);
+        Ok(stability_margin(&model.linear()).map_err(|e| e.at_speed(v))? - opts.neutral_tol)
+    };
+    let n = opts.samples;
+    let grid: Vec<f64> = (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect();
+    let mut values = Vec::with_capacity(n);
+    for &v in &grid {
+        values.push(excess(v)?);
+    }
+    let mut brackets = Vec::new();
+    for k in 1..n {
+        let (a, b) = (values[k - 1] > 0.0, values[k] > 0.0);
+        if a != b {
+            brackets.push((k, if b { CrossingKind::Loss } else { CrossingKind::Regain }));
+        }
+    }
+    let mut located = Vec::with_capacity(brackets.len());
+    for (k, kind) in brackets {
+        let v = brent(&mut excess, grid[k - 1], grid[k], values[k - 1], values[k], opts.rel_tol)?;
+        located.push((v, kind));
+    }
+
+    let mut crossings = Vec::with_capacity(located.len());
+    for (v, kind) in located {
+        model.set_param(p, v);
+        let report = eigen_report(&model.linear(), &model.coord_names(), model.speed())?;
+        let root = report.eigenvalues.first().expect("a model with coordinates has roots").clone();
+        let wavelength_m = (model.speed_index().is_some() && root.freq_hz > 0.0).then(|| model.speed() / root.freq_hz);
+        crossings.push(Crossing {
+            speed: v,
+            kind,
+            re: root.re,
+            im: root.im,
+            frequency_hz: root.freq_hz,
+            wavelength_m,
+            mode: root.mode,
+        });
+    }
+    let unstable_at_start = values[0] > 0.0;
+    let (critical_speed, frequency_hz, wavelength_m, mode) = if unstable_at_start {
+        model.set_param(p, lo);
+        let report = eigen_report(&model.linear(), &model.coord_names(), model.speed())?;
+        let root = report.eigenvalues[0].clone();
+        let wl = (model.speed_index().is_some() && root.freq_hz > 0.0).then(|| model.speed() / root.freq_hz);
+        (Some(lo), Some(root.freq_hz), wl, Some(root.mode))
+    } else if let Some(c) = crossings.iter().find(|c| c.kind == CrossingKind::Loss) {
+        (Some(c.speed), Some(c.frequency_hz), c.wavelength_m, Some(c.mode.clone()))
+    } else {
+        (None, None, None, None)
+    };
+    Ok(Critical {
+        parameter: model.param_name(p).to_string(),
+        unit: model.param_unit(p).to_string(),
+        range: [lo, hi],
+        samples: n,
+        unstable_at_start,
+        critical_speed,
+        frequency_hz,
+        wavelength_m,
+        mode,
+        crossings,
+    })
+}
+
+/// Iteration cap of [`brent`]; Brent's method needs at most about (log₂(bracket/tol))² steps,
+/// far fewer in practice.
+const BRENT_MAX_ITER: usize = 200;
+
+/// Brent's method (Brent 1973, "Algorithms for minimization without derivatives", ch. 4) for a
+/// zero of `f` in `[a, b]` with `f(a) f(b) < 0`, to an interval of width `rel_tol · |x|`.
+pub fn brent<F>(f: &mut F, a: f64, b: f64, fa: f64, fb: f64, rel_tol: f64) -> Result<f64, AnalysisError>
+where
+    F: FnMut(f64) -> Result<f64, AnalysisError>,
+{
+    let (lo, hi) = (a, b);
+    let (mut a, mut b, mut fa, mut fb) = (a, b, fa, fb);
+    if fa == 0.0 {
+        return Ok(a);
+    }
+    if fb == 0.0 {
+        return Ok(b);
+    }
+    if fa.signum() == fb.signum() {
+        return Err(AnalysisError::BadInput(format!("no sign change on [{a}, {b}]: f = {fa}, {fb}")));
+    }
+    let (mut c, mut fc) = (a, fa);
+    let mut d = b - a;
+    let mut e = d;
+    for _ in 0..BRENT_MAX_ITER {
+        if fb.signum() == fc.signum() {
+            c = a;
+            fc = fa;
+            d = b - a;
+            e = d;
+        }
+        if fc.abs() < fb.abs() {
+            a = b;
+            b = c;
+            c = a;
+            fa = fb;
+            fb = fc;
+            fc = fa;
+        }
+        let tol = 2.0 * f64::EPSILON * b.abs() + 0.5 * rel_tol * b.abs().max(f64::MIN_POSITIVE);
+        let m = 0.5 * (c - b);
+        if m.abs() <= tol || fb == 0.0 {
+            return Ok(b);
+        }
+        if e.abs() >= tol && fa.abs() > fb.abs() {
+            // Inverse quadratic interpolation (secant when only two points differ).
+            let s = fb / fa;
+            let (mut pp, mut q);
+            if a == c {
+                pp = 2.0 * m * s;
+                q = 1.0 - s;
+            } else {
+                let qa = fa / fc;
+                let r = fb / fc;
+                pp = s * (2.0 * m * qa * (qa - r) - (b - a) * (r - 1.0));
+                q = (qa - 1.0) * (r - 1.0) * (s - 1.0);
+            }
+            if pp > 0.0 {
+                q = -q;
+            } else {
+                pp = -pp;
+            }
+            if 2.0 * pp < (3.0 * m * q - (tol * q).abs()).min((e * q).abs()) {
+                e = d;
+                d = pp / q;
+            } else {
+                d = m;
+                e = m;
+            }
+        } else {
+            d = m;
+            e = m;
+        }
+        a = b;
+        fa = fb;
+        b += if d.abs() > tol { d } else { tol.copysign(m) };
+        fb = f(b)?;
+    }
+    Err(AnalysisError::NoBracketConvergence { lo, hi, iterations: BRENT_MAX_ITER })
+}
+
+impl fmt::Display for Critical {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (p, u) = (&self.parameter, &self.unit);
+        writeln!(f, "scan of {p} over {}..{} {u} ({} samples)", self.range[0], self.range[1], self.samples)?;
+        match (self.critical_speed, self.unstable_at_start) {
+            (None, _) => writeln!(f, "stable over the whole range: no critical {p}")?,
+            (Some(v), true) => {
+                writeln!(f, "unstable already at {p} = {v} {u}: the critical value lies below the range")?
+            }
+            (Some(v), false) => writeln!(f, "critical {p} = {v:.6} {u}")?,
+        }
+        if let (Some(fr), Some(_)) = (self.frequency_hz, self.critical_speed) {
+            let wl = self.wavelength_m.map_or(String::new(), |w| format!(", wavelength {w:.4} m"));
+            writeln!(
+                f,
+                "critical mode: {fr:.4} Hz{wl}; {}",
+                self.mode.as_ref().map_or(String::new(), |m| m.to_string())
+            )?;
+        }
+        if self.crossings.is_empty() {
+            write!(f, "no crossings")
+        } else {
+            write!(f, "crossings:")?;
+            for c in &self.crossings {
+                let what = match c.kind {
+                    CrossingKind::Loss => "loss of stability",
+                    CrossingKind::Regain => "regain of stability",
+                };
+                write!(
+                    f,
+                    "\n  {p} = {:.6} {u}: {what}, root {:.6} {:+.6}i, {:.4} Hz",
+                    c.speed, c.re, c.im, c.frequency_hz
+                )?;
+            }
+            Ok(())
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eigen::eigen_analysis;
+    use crate::model::Model;
+    use crate::reference::HandModel;
+    use std::f64::consts::PI;
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / b.abs()
+    }
+
+    #[test]
+    fn suspended_wheelset_with_equal_partial_frequencies_critical_speed_independent_of_creep() {
+        // Seed 2 eq. 5-6: with ky/m = kx b²/J the Lyapunov function
+        // ½[p² + r0/(γd) q² + (τ − V²γ/(d r0)) (y² + d r0/γ ψ²)], τ = 2ky/m, has a derivative
+        // −(2f/(mV)) p² − (2 f d r0/(γ J V)) q² ≤ 0 and loses definiteness at
+        // V_cr = sqrt(τ d r0/γ), whatever f is. At V_cr the roots ±iV sqrt(γ/(d r0)) of the
+        // kinematic (Klingel) motion sit on the axis, so the wavelength there is 2π sqrt(d r0/γ).
+        let base = HandModel::suspended_wheelset();
+        let (m, j, r0, d, gamma, ky, b): (f64, f64, f64, f64, f64, f64, f64) =
+            (1500.0, 800.0, 0.45, 0.75, 0.05, 1.0e6, 1.0);
+        let kx = ky * j / (m * b * b);
+        let tau = 2.0 * ky / m;
+        let v_cr = (tau * d * r0 / gamma).sqrt();
+        for f in [6.0e5, 2.0e6, 6.0e6] {
+            let mut w = base.clone().with("kx", kx).with("f", f);
+            let opts = CriticalOptions::default();
+            let c = critical_speed(&mut w, &opts).unwrap();
+            let found = c.critical_speed.expect("unstable within 1..150 m/s");
+            // Brent refines to 1e-9 relative; the 1e-6 of the issue is the acceptance bar.
+            assert!(rel(found, v_cr) < 1e-6, "f = {f}: {found} vs {v_cr}");
+            assert!(!c.unstable_at_start);
+            assert_eq!(c.crossings.len(), 1);
+            assert_eq!(c.crossings[0].kind, CrossingKind::Loss);
+            let klingel = 2.0 * PI * (d * r0 / gamma).sqrt();
+            assert!(rel(c.wavelength_m.unwrap(), klingel) < 1e-6, "wavelength {:?}", c.wavelength_m);
+            assert!(rel(c.frequency_hz.unwrap(), v_cr / klingel) < 1e-6);
+            // The speed is restored after the scan.
+            assert_eq!(w.speed(), 30.0);
+        }
+    }
+
+    #[test]
+    fn free_wheelset_oscillates_with_the_klingel_wavelength_at_large_creep() {
+        // Seed 2 eq. 1: without slip ẏ = Vψ, ψ̇ = −Vγ y/(d r0): ω = V sqrt(γ/(d r0)),
+        // L = 2πV/ω = 2π sqrt(d r0/γ) = 16.324 m. Finite creep f adds a correction that
+        // falls as 1/f: the relative error must shrink about tenfold per decade of f.
+        let (r0, d, gamma, v): (f64, f64, f64, f64) = (0.45, 0.75, 0.05, 30.0);
+        let klingel = 2.0 * PI * (d * r0 / gamma).sqrt();
+        let mut errors = Vec::new();
+        for f in [6.0e7, 6.0e8, 6.0e9] {
+            let w = HandModel::free_wheelset().with("f", f).with("V", v);
+            let r = eigen_analysis(&w).unwrap();
+            // The kinematic root: the complex root nearest ω = V sqrt(γ/(d r0)).
+            let omega = v * (gamma / (d * r0)).sqrt();
+            let root = r
+                .eigenvalues
+                .iter()
+                .filter(|x| x.im > 0.0)
+                .min_by(|a, b| (a.im - omega).abs().total_cmp(&(b.im - omega).abs()))
+                .unwrap();
+            errors.push(rel(v / root.freq_hz, klingel));
+        }
+        assert!(errors[2] < 1e-4, "errors {errors:?}");
+        assert!(errors[1] / errors[2] > 5.0 && errors[0] / errors[1] > 5.0, "not O(1/f): {errors:?}");
+    }
+
+    #[test]
+    fn gyroscopic_stabilisation_needs_g_squared_above_4k() {
+        // Seed 2 §5 example 1: ẍ1 − g ẋ2 − k x1 = 0, ẍ2 + g ẋ1 − k x2 = 0. With z = x1 + i x2:
+        // z̈ + i g ż − k z = 0, λ = (−ig ± sqrt(4k − g²))/2: purely imaginary iff g² > 4k.
+        let k: f64 = 2.25;
+        let mut sys = HandModel::gyroscopic_example(1.0, k);
+        let opts = CriticalOptions { range: Some((0.5, 6.0)), ..CriticalOptions::default() };
+        let c = critical_speed(&mut sys, &opts).unwrap();
+        assert!(c.unstable_at_start);
+        assert_eq!(c.crossings.len(), 1);
+        assert_eq!(c.crossings[0].kind, CrossingKind::Regain);
+        // At the boundary the roots collide (double root), so h_max ∝ sqrt(g_c − g) on the
+        // unstable side: the neutral tolerance 1e-9 shifts the located boundary by ~1e-18.
+        assert!(rel(c.crossings[0].speed, 2.0 * k.sqrt()) < 1e-6, "{:?}", c.crossings[0].speed);
+    }
+
+    #[test]
+    fn circulatory_forces_destabilise() {
+        // Seed 2 §5 example 2: ẍ1 + k1 x1 − e x2 = 0, ẍ2 + e x1 + k2 x2 = 0 (no damping):
+        // λ² = μ with (k1 + μ)(k2 + μ) + e² = 0, μ = −(k1+k2)/2 ± sqrt((k1−k2)²/4 − e²):
+        // flutter (Re λ > 0) as soon as e > |k1 − k2|/2.
+        let mut sys = HandModel::circulatory_example(1.0, 2.0, 0.0, 0.0);
+        let p = sys.param_index("e").unwrap();
+        let opts = CriticalOptions { range: Some((0.0, 2.0)), ..CriticalOptions::default() };
+        let c = critical_value(&mut sys, p, &opts).unwrap();
+        assert!(!c.unstable_at_start);
+        assert!(rel(c.critical_speed.unwrap(), 0.5) < 1e-6, "{:?}", c.critical_speed);
+        // With damping c on both coordinates and k1 = k2 = k: λ² + cλ + k ± ie = 0 has a root
+        // λ = iω on the boundary when k = ω², cω = ∓e: e_c = c sqrt(k).
+        let (k, damping): (f64, f64) = (4.0, 0.1);
+        let mut sys = HandModel::circulatory_example(k, k, 0.0, damping);
+        let c = critical_value(&mut sys, p, &opts).unwrap();
+        assert!(rel(c.critical_speed.unwrap(), damping * k.sqrt()) < 1e-6, "{:?}", c.critical_speed);
+        assert!(c.wavelength_m.is_none(), "no forward speed, no wavelength");
+    }
+
+    #[test]
+    fn inverted_top_is_stabilised_above_c2w2_equal_4amgl() {
+        // A ẍ + G ẋ − m g l x = 0, G = [[0, Cω], [−Cω, 0]]: with z = x1 + i x2,
+        // A λ² − i Cω λ − mgl = 0, purely imaginary roots iff C²ω² > 4 A m g l.
+        let (a, cp, m, g, l): (f64, f64, f64, f64, f64) = (0.01, 0.02, 1.0, 9.81, 0.05);
+        let omega_c = 2.0 * (a * m * g * l).sqrt() / cp;
+        let mut top = HandModel::inverted_top(a, cp, 1.0, m, g, l);
+        let opts = CriticalOptions { range: Some((1.0, 50.0)), ..CriticalOptions::default() };
+        let c = critical_speed(&mut top, &opts).unwrap();
+        assert!(c.unstable_at_start);
+        assert_eq!(c.crossings.len(), 1);
+        assert!(rel(c.crossings[0].speed, omega_c) < 1e-6, "{} vs {omega_c}", c.crossings[0].speed);
+    }
+
+    #[test]
+    fn stable_range_reports_null_and_bad_ranges_are_errors() {
+        let mut w = HandModel::suspended_wheelset();
+        let opts = CriticalOptions { range: Some((1.0, 20.0)), samples: 10, ..CriticalOptions::default() };
+        let c = critical_speed(&mut w, &opts).unwrap();
+        assert_eq!(c.critical_speed, None);
+        let json = serde_json::to_value(&c).unwrap();
+        assert!(json["critical_speed"].is_null() && json["crossings"].as_array().unwrap().is_empty());
+        let bad = CriticalOptions { range: Some((50.0, 10.0)), ..CriticalOptions::default() };
+        assert!(matches!(critical_speed(&mut w, &bad), Err(AnalysisError::BadRange { lo: 50.0, hi: 10.0, .. })));
+        let mut sys = HandModel::circulatory_example(1.0, 2.0, 0.0, 0.0);
+        assert!(matches!(
+            critical_speed(&mut sys, &CriticalOptions::default()),
+            Err(AnalysisError::NoSpeedParameter { .. })
+        ));
+    }
+
+    #[test]
+    fn brent_finds_a_cubic_root() {
+        // x³ − 2x − 5 = 0 (Wallis's example), root 2.0945514815423265.
+        let mut f = |x: f64| Ok(x * x * x - 2.0 * x - 5.0);
+        let r = brent(&mut f, 2.0, 3.0, -1.0, 16.0, 1e-12).unwrap();
+        assert!((r - 2.094_551_481_542_326_5).abs() < 1e-11);
+    }
+}
