@@ -16,8 +16,8 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use crate::eigen::{AnalysisError, C64, Mode, Vectors, eig_linear, root_order};
-use crate::model::{Linear, LinearExt};
-use crate::stability::DEFAULT_SPEED_RANGE;
+use crate::model::{Linear, LinearExt, LinearMatrices};
+use crate::stability::{DEFAULT_SPEED_RANGE, parallel_map};
 
 /// How [`root_locus`] samples.
 #[derive(Clone, Debug, PartialEq)]
@@ -111,9 +111,17 @@ fn trace<T: Linear + ?Sized>(model: &mut T, p: usize, lo: f64, hi: f64, points: 
     let mut branches: Vec<Branch> = Vec::new();
     let mut h_max = Vec::with_capacity(points);
     let mut prev: Option<(Vec<C64>, DMatrix<C64>)> = None;
-    for &v in &speeds {
-        model.set_param(p, v);
-        let e = eig_linear(&model.linear(), Vectors::Right).map_err(|err| err.at_speed(v))?;
+    // Model evaluations in order, eigen-problems on all cores, matching in order.
+    let matrices: Vec<LinearMatrices> = speeds
+        .iter()
+        .map(|&v| {
+            model.set_param(p, v);
+            model.linear()
+        })
+        .collect();
+    let spectra = parallel_map(&matrices, |lin| eig_linear(lin, Vectors::Right));
+    for (&v, e) in speeds.iter().zip(spectra) {
+        let e = e.map_err(|err| err.at_speed(v))?;
         h_max.push(e.h_max());
         let vectors = e.right.expect("right vectors were asked for");
         let (values, vectors) = match prev {

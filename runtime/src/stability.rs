@@ -27,8 +27,9 @@ pub const DEFAULT_SPEED_RANGE: (f64, f64) = (1.0, 150.0);
 pub struct CriticalOptions {
     /// Scan range (lo, hi); `None`: [`DEFAULT_SPEED_RANGE`] for the speed.
     pub range: Option<(f64, f64)>,
-    /// Number of grid points including both ends (at least 2). Two crossings closer than
-    /// one grid step can be missed: raise this for models with narrow unstable windows.
+    /// Number of grid points including both ends (at least 2; default 50, a step of 3 m/s
+    /// over the default range). Two crossings closer than one grid step can be missed: raise
+    /// this for models with narrow unstable windows.
     pub samples: usize,
     /// Relative tolerance of each crossing (Brent's method stops when the bracket is narrower
     /// than `rel_tol · |V|`).
@@ -39,7 +40,7 @@ pub struct CriticalOptions {
 
 impl Default for CriticalOptions {
     fn default() -> Self {
-        CriticalOptions { range: None, samples: 100, rel_tol: 1e-9, neutral_tol: 1e-9 }
+        CriticalOptions { range: None, samples: 50, rel_tol: 1e-9, neutral_tol: 1e-9 }
     }
 }
 
@@ -154,16 +155,26 @@ fn scan<T: Linear + ?Sized>(
     hi: f64,
     opts: &CriticalOptions,
 ) -> Result<Critical, AnalysisError> {
+    let n = opts.samples;
+    let grid: Vec<f64> = (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect();
+    // The model is evaluated in order (it is `&mut`, not `Sync`); the eigenvalue problems,
+    // the expensive part, run on all cores.
+    let matrices: Vec<LinearMatrices> = grid
+        .iter()
+        .map(|&v| {
+            model.set_param(p, v);
+            model.linear()
+        })
+        .collect();
+    let margins = parallel_map(&matrices, stability_margin);
+    let mut values = Vec::with_capacity(n);
+    for (h, v) in margins.into_iter().zip(&grid) {
+        values.push(h.map_err(|e| e.at_speed(*v))? - opts.neutral_tol);
+    }
     let mut excess = |v: f64| -> Result<f64, AnalysisError> {
         model.set_param(p, v);
         Ok(stability_margin(&model.linear()).map_err(|e| e.at_speed(v))? - opts.neutral_tol)
     };
-    let n = opts.samples;
-    let grid: Vec<f64> = (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect();
-    let mut values = Vec::with_capacity(n);
-    for &v in &grid {
-        values.push(excess(v)?);
-    }
     let mut brackets = Vec::new();
     for k in 1..n {
         let (a, b) = (values[k - 1] > 0.0, values[k] > 0.0);
@@ -216,6 +227,21 @@ fn scan<T: Linear + ?Sized>(
         wavelength_m,
         mode,
         crossings,
+    })
+}
+
+/// `f` over `items` on up to `available_parallelism()` scoped threads, in order.
+pub(crate) fn parallel_map<I: Sync, O: Send>(items: &[I], f: impl Fn(&I) -> O + Sync) -> Vec<O> {
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get()).min(items.len()).max(1);
+    if threads == 1 {
+        return items.iter().map(f).collect();
+    }
+    let chunk = items.len().div_ceil(threads);
+    let f = &f;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> =
+            items.chunks(chunk).map(|part| scope.spawn(move || part.iter().map(f).collect::<Vec<O>>())).collect();
+        handles.into_iter().flat_map(|h| h.join().expect("an analysis thread panicked")).collect()
     })
 }
 
