@@ -54,3 +54,51 @@ pub fn load_model(path: &std::path::Path) -> Result<rail_dsl::Loaded, Failure> {
         ))),
     }
 }
+
+/// Parses `NAME=VALUE` (VALUE in SI units) for `--set`.
+pub fn parse_set(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, found `{s}`"))?;
+    let value: f64 = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{}` is not a number (give the value in SI units)", value.trim()))?;
+    if !value.is_finite() {
+        return Err(format!("`{s}`: the value must be finite"));
+    }
+    Ok((name.trim().to_string(), value))
+}
+
+/// The model's default parameter values with the `--set` overrides applied (and the forward
+/// speed, when given); an unknown name is bad input.
+pub fn parameter_values(
+    model: &rail_dsl::ir::Model,
+    sets: &[(String, f64)],
+    speed: Option<f64>,
+) -> Result<Vec<f64>, Failure> {
+    let mut values = model.param_values();
+    for (name, value) in sets {
+        match model.param_id(name) {
+            Some(p) => values[p.index()] = *value,
+            None => {
+                let known: Vec<&str> = model.params.iter().map(|p| p.name.as_str()).collect();
+                return Err(Failure::BadInput(format!(
+                    "error: `--set {name}=...`: model `{}` has no parameter `{name}`\n  help: its parameters are {}",
+                    model.name,
+                    known.join(", ")
+                )));
+            }
+        }
+    }
+    if let Some(v) = speed {
+        match model.speed {
+            Some(p) => values[p.index()] = v,
+            None => {
+                return Err(Failure::BadInput(format!(
+                    "error: `--speed`: model `{}` declares no forward speed (`speed V = ...`)",
+                    model.name
+                )));
+            }
+        }
+    }
+    Ok(values)
+}

@@ -21,12 +21,15 @@ struct Cli {
 enum Command {
     /// Validate model files and print a one-line summary of each (or the diagnostics).
     Check(cmd::check::Args),
+    /// Print the linear matrices M, B, C and their force structure D, G, K, N.
+    Linear(cmd::linear::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Check(args) => cmd::check::run(args),
+        Command::Linear(args) => cmd::linear::run(args),
     };
     common::finish(result)
 }
