@@ -7,6 +7,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod analysis;
 mod cmd;
 mod common;
 
@@ -21,15 +22,36 @@ struct Cli {
 enum Command {
     /// Validate model files and print a one-line summary of each (or the diagnostics).
     Check(cmd::check::Args),
+    /// Print the derived equations of motion, grouped by force kind (text or LaTeX).
+    Equations(cmd::equations::Args),
     /// Print the linear matrices M, B, C and their force structure D, G, K, N.
     Linear(cmd::linear::Args),
+    /// Eigenvalues with frequency, damping ratio and mode shapes; the stability margin.
+    Eig(cmd::eig::Args),
+    /// The critical (hunting) speed: every loss and regain of stability over a speed range.
+    Critical(cmd::critical::Args),
+    /// Root loci over the forward speed with mode tracking (JSON, CSV, SVG).
+    Locus(cmd::locus::Args),
+    /// Eigenvalue sensitivities to every parameter.
+    Sensitivity(cmd::sensitivity::Args),
+    /// Independent subsystems and the mirror-symmetric split.
+    Subsystems(cmd::subsystems::Args),
+    /// Force structure, Lyapunov function, Verbitskii condition, domain of attraction.
+    Lyapunov(cmd::lyapunov::Args),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Check(args) => cmd::check::run(args),
+        Command::Equations(args) => cmd::equations::run(args),
         Command::Linear(args) => cmd::linear::run(args),
+        Command::Eig(args) => cmd::eig::run(args),
+        Command::Critical(args) => cmd::critical::run(args),
+        Command::Locus(args) => cmd::locus::run(args),
+        Command::Sensitivity(args) => cmd::sensitivity::run(args),
+        Command::Subsystems(args) => cmd::subsystems::run(args),
+        Command::Lyapunov(args) => cmd::lyapunov::run(args),
     };
     common::finish(result)
 }
