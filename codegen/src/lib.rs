@@ -10,8 +10,11 @@
 pub mod builder;
 pub mod emit;
 pub mod eom;
+pub mod kernel;
 pub mod mechanics;
 pub mod sym;
+pub mod tape_compile;
 
 pub use builder::{Builder, compile_models};
 pub use emit::{generate, generate_source};
+pub use tape_compile::tape_model;

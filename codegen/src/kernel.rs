@@ -1,0 +1,471 @@
+//! Kernels: the derived equations cut into the functions a backend evaluates, each lowered to
+//! straight-line arithmetic that the Rust emitter ([`crate::emit`]) prints and the tape
+//! compiler ([`crate::tape_compile`]) flattens into instructions — the same operations in the
+//! same order, so the two backends agree to the last bit but for library functions.
+//!
+//! After [`KernelSet::new`] holds:
+//! - there are kernels `mass` (M(q, t), n × n), `forcing` (h(q, q̇, t), n), `linear`
+//!   (M, B, C: three n × n buffers) and one `dparam` kernel per parameter (∂M/∂p, ∂B/∂p, ∂C/∂p);
+//! - each kernel lists only its nonzero outputs (a backend zeroes its buffers first), and reads
+//!   only the input slots its outputs depend on ([`Kernel::reads`]);
+//! - each kernel's [`Lowered`] form comes from the kernel's [`Schedule`]: the schedule's shared
+//!   nodes are the temporaries, in schedule order, every other interior node is inlined into its
+//!   single user; sums are left folds in the schedule's term order (`a + (−c)·x` written
+//!   `a − c·x`, which is the same in floating point), products are left folds of their factors
+//!   with the factors of negative numeric exponent gathered into one divisor.
+
+use std::collections::HashMap;
+
+use rail_dsl::diag::Diagnostic;
+
+use crate::eom::Eom;
+use crate::sym::{Arena, ExprId, Func, Node, Schedule, TableId, VarId, schedule};
+
+/// An input of a kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Slot {
+    /// Parameter i (declaration order).
+    Param(usize),
+    /// Position coordinate q_i.
+    Q(usize),
+    /// Velocity q̇_i.
+    Qd(usize),
+    /// Time t.
+    Time,
+}
+
+/// A lowered expression: binary arithmetic over inputs, numbers and temporaries.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LExpr {
+    Input(Slot),
+    /// A finite number (never negative: signs are [`LExpr::Neg`]).
+    Num(f64),
+    /// Temporary k of the kernel ([`Lowered::temps`]).
+    Temp(usize),
+    Add(Box<LExpr>, Box<LExpr>),
+    Sub(Box<LExpr>, Box<LExpr>),
+    Mul(Box<LExpr>, Box<LExpr>),
+    Div(Box<LExpr>, Box<LExpr>),
+    Neg(Box<LExpr>),
+    Powi(Box<LExpr>, i32),
+    Powf(Box<LExpr>, Box<LExpr>),
+    Sqrt(Box<LExpr>),
+    Call(Func, Box<LExpr>),
+    Table(TableId, Box<LExpr>),
+}
+
+/// One output entry: `buffers[buf][idx] = value`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Output {
+    pub buf: u8,
+    pub idx: u32,
+    pub expr: ExprId,
+    pub value: LExpr,
+}
+
+/// A kernel after lowering: temporaries in evaluation order, then the output stores.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lowered {
+    pub temps: Vec<LExpr>,
+    pub outputs: Vec<Output>,
+}
+
+/// One function of the model.
+#[derive(Clone, Debug)]
+pub struct Kernel {
+    /// `mass`, `forcing`, `linear` or `dparam` (the parameter is [`KernelSet::dparam`]'s index).
+    pub name: &'static str,
+    /// Number of output buffers and the length of each.
+    pub n_bufs: usize,
+    pub buf_len: usize,
+    pub schedule: Schedule,
+    pub lowered: Lowered,
+    /// The input slots read, ascending.
+    pub reads: Vec<Slot>,
+    /// Tables used, ascending.
+    pub tables: Vec<TableId>,
+}
+
+impl Kernel {
+    pub fn reads_any(&self, f: impl Fn(Slot) -> bool) -> bool {
+        self.reads.iter().any(|&s| f(s))
+    }
+}
+
+/// The kernels of one model.
+#[derive(Clone, Debug)]
+pub struct KernelSet {
+    /// Number of position coordinates.
+    pub n: usize,
+    pub n_params: usize,
+    pub mass: Kernel,
+    pub forcing: Kernel,
+    pub linear: Kernel,
+    /// One per parameter, declaration order.
+    pub dparam: Vec<Kernel>,
+}
+
+impl KernelSet {
+    /// Cuts `eom` into kernels and lowers each. Fails (pointing at the model) if an output
+    /// depends on a variable that is not a parameter, coordinate, velocity or time — a
+    /// derivation bug, reported rather than emitted.
+    pub fn new(eom: &Eom) -> Result<KernelSet, Vec<Diagnostic>> {
+        let n = eom.n();
+        let np = eom.symbols.params.len();
+        let mut slots: HashMap<VarId, Slot> = HashMap::new();
+        for (i, &v) in eom.symbols.params.iter().enumerate() {
+            slots.insert(v, Slot::Param(i));
+        }
+        for (i, &v) in eom.symbols.q.iter().enumerate() {
+            slots.insert(v, Slot::Q(i));
+        }
+        for (i, &v) in eom.symbols.qd.iter().enumerate() {
+            slots.insert(v, Slot::Qd(i));
+        }
+        slots.insert(eom.symbols.time, Slot::Time);
+
+        let check_len = |what: &str, got: usize, want: usize| {
+            if got == want {
+                Ok(())
+            } else {
+                Err(vec![Diagnostic::error(
+                    eom.model.spans.model,
+                    format!("internal error: the derived {what} has {got} entries, expected {want}"),
+                )])
+            }
+        };
+        check_len("mass matrix", eom.mass.len(), n * n)?;
+        check_len("forcing", eom.forcing.len(), n)?;
+        for (what, v) in [("linear M", &eom.linear.m), ("linear B", &eom.linear.b), ("linear C", &eom.linear.c)] {
+            check_len(what, v.len(), n * n)?;
+        }
+        check_len("list of parameter derivatives", eom.linear.dparam.len(), np)?;
+
+        let build = |name: &'static str, bufs: &[&[ExprId]], allowed: &dyn Fn(Slot) -> bool| {
+            Kernel::build(&eom.arena, &slots, name, bufs, allowed).map_err(|var| {
+                vec![Diagnostic::error(
+                    eom.model.spans.model,
+                    format!(
+                        "internal error: the derived {name} kernel depends on `{var}`, which is not one of its inputs"
+                    ),
+                )
+                .with_help("this is a bug of the derivation; please report it with the model file")]
+            })
+        };
+        let no_velocity = |s: Slot| !matches!(s, Slot::Qd(_));
+        let any = |_: Slot| true;
+        let params_only = |s: Slot| matches!(s, Slot::Param(_));
+        let mass = build("mass", &[&eom.mass], &no_velocity)?;
+        let forcing = build("forcing", &[&eom.forcing], &any)?;
+        let lin = &eom.linear;
+        let linear = build("linear", &[&lin.m, &lin.b, &lin.c], &params_only)?;
+        let mut dparam = Vec::with_capacity(np);
+        for (p, [dm, db, dc]) in lin.dparam.iter().enumerate() {
+            check_len(&format!("∂M/∂p{p}"), dm.len(), n * n)?;
+            check_len(&format!("∂B/∂p{p}"), db.len(), n * n)?;
+            check_len(&format!("∂C/∂p{p}"), dc.len(), n * n)?;
+            dparam.push(build("dparam", &[dm, db, dc], &params_only)?);
+        }
+        Ok(KernelSet { n, n_params: np, mass, forcing, linear, dparam })
+    }
+
+    /// All kernels: mass, forcing, linear, then the parameter derivatives.
+    pub fn all(&self) -> impl Iterator<Item = &Kernel> {
+        [&self.mass, &self.forcing, &self.linear].into_iter().chain(&self.dparam)
+    }
+
+    /// Tables used by any kernel, ascending.
+    pub fn tables(&self) -> Vec<TableId> {
+        let mut t: Vec<TableId> = self.all().flat_map(|k| k.tables.iter().copied()).collect();
+        t.sort();
+        t.dedup();
+        t
+    }
+}
+
+impl Kernel {
+    /// `Err(name)` names a variable outside the allowed slots.
+    fn build(
+        arena: &Arena,
+        slots: &HashMap<VarId, Slot>,
+        name: &'static str,
+        bufs: &[&[ExprId]],
+        allowed: &dyn Fn(Slot) -> bool,
+    ) -> Result<Kernel, String> {
+        let mut outs: Vec<(u8, u32, ExprId)> = Vec::new();
+        for (b, buf) in bufs.iter().enumerate() {
+            for (i, &e) in buf.iter().enumerate() {
+                if !arena.is_zero(e) {
+                    outs.push((b as u8, i as u32, e));
+                }
+            }
+        }
+        let exprs: Vec<ExprId> = outs.iter().map(|o| o.2).collect();
+        let sched = schedule(arena, &exprs);
+        let mut reads = Vec::new();
+        for &e in &sched.nodes {
+            if let Node::Var(v) = arena.node(e) {
+                match slots.get(v) {
+                    Some(&s) if allowed(s) => reads.push(s),
+                    _ => return Err(arena.var_name(*v).to_string()),
+                }
+            }
+        }
+        reads.sort();
+        let mut lower = Lowerer { arena, slots, temp_of: HashMap::new() };
+        let mut temps = Vec::new();
+        for &e in sched.temporaries().collect::<Vec<_>>().iter() {
+            let def = lower.define(e);
+            lower.temp_of.insert(e, temps.len());
+            temps.push(def);
+        }
+        let outputs = outs.iter().map(|&(buf, idx, e)| Output { buf, idx, expr: e, value: lower.lower(e) }).collect();
+        let tables = sched.tables.clone();
+        Ok(Kernel {
+            name,
+            n_bufs: bufs.len(),
+            buf_len: bufs.first().map_or(0, |b| b.len()),
+            lowered: Lowered { temps, outputs },
+            schedule: sched,
+            reads,
+            tables,
+        })
+    }
+}
+
+struct Lowerer<'a> {
+    arena: &'a Arena,
+    slots: &'a HashMap<VarId, Slot>,
+    temp_of: HashMap<ExprId, usize>,
+}
+
+fn bx(e: LExpr) -> Box<LExpr> {
+    Box::new(e)
+}
+
+/// `k` as the exponent of `powi` if `b^k` is evaluated by `powi` (the rule of `sym::pow_f64`).
+fn as_powi(k: f64) -> Option<i32> {
+    (k.fract() == 0.0 && k.abs() <= 64.0).then_some(k as i32)
+}
+
+impl Lowerer<'_> {
+    /// The value of `e` where it is used: a temporary if shared, else its definition inline.
+    fn lower(&self, e: ExprId) -> LExpr {
+        match self.temp_of.get(&e) {
+            Some(&k) => LExpr::Temp(k),
+            None => self.define(e),
+        }
+    }
+
+    fn num(&self, e: ExprId) -> Option<f64> {
+        self.arena.as_num(e)
+    }
+
+    /// An inlined (single-use) term `c·rest` with `c < 0`: `Some(|c|·rest)` lowered, to be
+    /// subtracted or negated.
+    fn negated_term(&self, e: ExprId) -> Option<LExpr> {
+        if self.temp_of.contains_key(&e) {
+            return None;
+        }
+        match self.arena.node(e) {
+            Node::Num(b) if f64::from_bits(*b) < 0.0 => Some(LExpr::Num(-f64::from_bits(*b))),
+            Node::Mul(fs) => match self.num(fs[0]) {
+                Some(c) if c < 0.0 => Some(self.product(-c, &fs[1..])),
+                _ => None,
+            },
+            _ => None,
+        }
+    }
+
+    /// The definition of node `e` from its children.
+    fn define(&self, e: ExprId) -> LExpr {
+        match self.arena.node(e) {
+            Node::Num(b) => {
+                let v = f64::from_bits(*b);
+                if v < 0.0 { LExpr::Neg(bx(LExpr::Num(-v))) } else { LExpr::Num(v) }
+            }
+            Node::Var(v) => LExpr::Input(self.slots[v]),
+            Node::Add(ts) => {
+                let mut acc = match self.negated_term(ts[0]) {
+                    Some(pos) => LExpr::Neg(bx(pos)),
+                    None => self.lower(ts[0]),
+                };
+                for &t in &ts[1..] {
+                    acc = match self.negated_term(t) {
+                        Some(pos) => LExpr::Sub(bx(acc), bx(pos)),
+                        None => LExpr::Add(bx(acc), bx(self.lower(t))),
+                    };
+                }
+                acc
+            }
+            Node::Mul(fs) => match self.num(fs[0]) {
+                Some(c) if c < 0.0 => LExpr::Neg(bx(self.product(-c, &fs[1..]))),
+                Some(c) => self.product(c, &fs[1..]),
+                None => self.product(1.0, fs),
+            },
+            Node::Pow(b, x) => match self.num(*x) {
+                Some(k) => self.power(*b, k),
+                None => LExpr::Powf(bx(self.lower(*b)), bx(self.lower(*x))),
+            },
+            Node::Func(f, a) => LExpr::Call(*f, bx(self.lower(*a))),
+            Node::Table(t, a) => LExpr::Table(*t, bx(self.lower(*a))),
+        }
+    }
+
+    /// `b^k` by the rule of `sym::pow_f64`.
+    fn power(&self, b: ExprId, k: f64) -> LExpr {
+        let base = self.lower(b);
+        if let Some(k) = as_powi(k) {
+            LExpr::Powi(bx(base), k)
+        } else if k == 0.5 {
+            LExpr::Sqrt(bx(base))
+        } else {
+            LExpr::Powf(bx(base), bx(self.define_num(k)))
+        }
+    }
+
+    fn define_num(&self, v: f64) -> LExpr {
+        if v < 0.0 { LExpr::Neg(bx(LExpr::Num(-v))) } else { LExpr::Num(v) }
+    }
+
+    /// `c · f1 · f2 ⋯` (c > 0), factors `b^−k` that are inlined moving to one divisor.
+    fn product(&self, c: f64, factors: &[ExprId]) -> LExpr {
+        let mut num: Option<LExpr> = (c != 1.0).then_some(LExpr::Num(c));
+        let mut den: Option<LExpr> = None;
+        let fold = |acc: Option<LExpr>, x: LExpr| match acc {
+            None => Some(x),
+            Some(a) => Some(LExpr::Mul(bx(a), bx(x))),
+        };
+        for &f in factors {
+            let divisor = match self.arena.node(f) {
+                Node::Pow(b, x) if !self.temp_of.contains_key(&f) => match self.num(*x) {
+                    Some(k) if k < 0.0 && (as_powi(k).is_some() || k == -0.5) => {
+                        Some(if k == -1.0 { self.lower(*b) } else { self.power(*b, -k) })
+                    }
+                    _ => None,
+                },
+                _ => None,
+            };
+            match divisor {
+                Some(d) => den = fold(den, d),
+                None => num = fold(num, self.lower(f)),
+            }
+        }
+        match (num, den) {
+            (Some(n), Some(d)) => LExpr::Div(bx(n), bx(d)),
+            (None, Some(d)) => LExpr::Div(bx(LExpr::Num(1.0)), bx(d)),
+            (Some(n), None) => n,
+            (None, None) => LExpr::Num(1.0),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eom::{Energies, Linearized, Symbols};
+
+    /// Interprets a lowered kernel directly (a third evaluator, for the lowering's own test).
+    fn eval_lowered(low: &Lowered, arena: &Arena, input: &dyn Fn(Slot) -> f64) -> Vec<(u8, u32, f64)> {
+        fn ev(e: &LExpr, temps: &[f64], arena: &Arena, input: &dyn Fn(Slot) -> f64) -> f64 {
+            let r = |x: &LExpr| ev(x, temps, arena, input);
+            match e {
+                LExpr::Input(s) => input(*s),
+                LExpr::Num(v) => *v,
+                LExpr::Temp(k) => temps[*k],
+                LExpr::Add(a, b) => r(a) + r(b),
+                LExpr::Sub(a, b) => r(a) - r(b),
+                LExpr::Mul(a, b) => r(a) * r(b),
+                LExpr::Div(a, b) => r(a) / r(b),
+                LExpr::Neg(a) => -r(a),
+                LExpr::Powi(a, k) => r(a).powi(*k),
+                LExpr::Powf(a, b) => r(a).powf(r(b)),
+                LExpr::Sqrt(a) => r(a).sqrt(),
+                LExpr::Call(f, a) => f.apply(r(a)),
+                LExpr::Table(t, a) => arena.table(*t).eval(r(a)),
+            }
+        }
+        let mut temps = Vec::new();
+        for t in &low.temps {
+            let v = ev(t, &temps, arena, input);
+            temps.push(v);
+        }
+        low.outputs.iter().map(|o| (o.buf, o.idx, ev(&o.value, &temps, arena, input))).collect()
+    }
+
+    /// A 1-DOF Eom by hand: params (k, c), M = [1 + q²], h = [−k q − c q̇ / (1 + q²) + sin(q)·sin(q)].
+    fn tiny() -> Eom {
+        let mut a = Arena::new();
+        let (k, c, q, qd, t) = (a.var("k"), a.var("c"), a.var("q"), a.var("qd"), a.var("t"));
+        let _ = t;
+        let one = a.one();
+        let q2 = a.powi(q, 2);
+        let m = a.add(&[one, q2]);
+        let kq = a.mul(&[k, q]);
+        let nkq = a.neg(kq);
+        let cqd = a.mul(&[c, qd]);
+        let damp = a.div(cqd, m);
+        let ndamp = a.neg(damp);
+        let s = a.sin(q);
+        let s2 = a.mul(&[s, s]);
+        let h = a.add(&[nkq, ndamp, s2]);
+        let zero = a.zero();
+        let symbols = Symbols {
+            params: vec![a.find_var("k").unwrap(), a.find_var("c").unwrap()],
+            q: vec![a.find_var("q").unwrap()],
+            qd: vec![a.find_var("qd").unwrap()],
+            qdd: vec![],
+            time: a.find_var("t").unwrap(),
+        };
+        let linear = Linearized {
+            m: vec![one],
+            b: vec![c],
+            c: vec![k],
+            dparam: vec![[vec![zero], vec![zero], vec![one]], [vec![zero], vec![one], vec![zero]]],
+        };
+        // Any valid model serves for the spans; the expressions are the hand-built ones above.
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../models/wheelset_suspended.rail");
+        let model = rail_dsl::load(std::path::Path::new(path)).unwrap().model;
+        Eom {
+            model,
+            arena: a,
+            symbols,
+            energies: Energies { kinetic: zero, potential: zero, dissipation: zero, routhian: zero, r2: zero, r1: zero, r0: zero },
+            mass: vec![m],
+            forcing: vec![h],
+            linear,
+        }
+    }
+
+    #[test]
+    fn lowering_shares_temporaries_and_subtracts_negated_terms() {
+        let eom = tiny();
+        let ks = KernelSet::new(&eom).unwrap();
+        // 1 + q² is used by the mass output and inside h only in the forcing kernel; in the
+        // forcing kernel it is used once (inside the divisor), sin q twice (s·s is s²: one
+        // power node, so no temporary either).
+        assert_eq!(ks.mass.reads, vec![Slot::Q(0)]);
+        assert_eq!(ks.forcing.reads, vec![Slot::Param(0), Slot::Param(1), Slot::Q(0), Slot::Qd(0)]);
+        assert_eq!(ks.linear.reads, vec![Slot::Param(0), Slot::Param(1)]);
+        // The derivative kernels store only their single nonzero entry.
+        assert_eq!(ks.dparam[0].lowered.outputs.len(), 1);
+        assert_eq!((ks.dparam[0].lowered.outputs[0].buf, ks.dparam[1].lowered.outputs[0].buf), (2, 1));
+        // h = −k q − c q̇/(1 + q²) + sin²q: a leading negation, then a subtraction with a divisor.
+        let h = &ks.forcing.lowered.outputs[0].value;
+        let text = format!("{h:?}");
+        assert!(text.contains("Sub(") && text.contains("Div(") && text.starts_with("Add(Sub(Neg("), "{text}");
+
+        let (k, c, q, qd) = (3.0, 0.25, 0.7, -1.3);
+        let input = |s: Slot| match s {
+            Slot::Param(0) => k,
+            Slot::Param(_) => c,
+            Slot::Q(_) => q,
+            Slot::Qd(_) => qd,
+            Slot::Time => 0.0,
+        };
+        let got = eval_lowered(&ks.forcing.lowered, &eom.arena, &input)[0].2;
+        let want: f64 = -k * q - c * qd / (1.0 + q * q) + q.sin().powi(2);
+        // A dozen roundings on order-1 values.
+        assert!((got - want).abs() < 1e-14, "{got} vs {want}");
+    }
+}
