@@ -4,13 +4,19 @@ scipy.linalg.eig (LAPACK dgeev, which balances too) on the same first-order matr
     cargo run --release -p rail-runtime --example dump_eig_matrices > /tmp/eig_matrices.json
     python3 bench/compare/eig_scipy.py /tmp/eig_matrices.json
 
-Prints per matrix: order, rail's and scipy's time for eigenvalues + left + right vectors, the
+Both sides single-threaded (faer Par::Seq; BLAS threads set to 1 below). Run the two commands
+back to back: on a shared machine the timings move with the load. Prints per matrix: order, rail's and scipy's time for eigenvalues + left + right vectors, the
 ratio, and the largest distance between the two spectra relative to the spectral radius.
 """
 
 import json
+import os
 import sys
 import timeit
+
+# rail runs faer with Par::Seq: compare against single-threaded LAPACK/BLAS.
+for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(var, "1")
 
 import numpy as np
 import scipy.linalg

@@ -375,6 +375,7 @@ fn refine_vectors(a: &DMatrix<f64>, values: &[C64], v: &mut DMatrix<C64>, left: 
     let op = if left { a.transpose() } else { a.clone() };
     let mut good: Vec<bool> =
         (0..n).map(|j| column_residual(a, values[j], v, j, left) / norm <= REFINE_LIMIT).collect();
+    let mut cached: Option<(C64, nalgebra::LU<C64, nalgebra::Dyn, nalgebra::Dyn>)> = None;
     for j in 0..n {
         if good[j] {
             continue;
@@ -389,9 +390,15 @@ fn refine_vectors(a: &DMatrix<f64>, values: &[C64], v: &mut DMatrix<C64>, left: 
         }
         let lam = if left { values[j].conj() } else { values[j] };
         let sigma = lam + C64::new(1.0, 1.0) * (1e-10 * norm.max(f64::MIN_POSITIVE));
-        let shifted =
-            DMatrix::from_fn(n, n, |r, c| C64::new(op[(r, c)], 0.0) - if r == c { sigma } else { C64::new(0.0, 0.0) });
-        let lu = shifted.lu();
+        // The copies of a repeated root share one factorisation.
+        let reuse = cached.as_ref().is_some_and(|(s, _)| (s - sigma).norm() <= 1e-6 * (lam.norm() + 1e-12 * norm));
+        if !reuse {
+            let shifted = DMatrix::from_fn(n, n, |r, c| {
+                C64::new(op[(r, c)], 0.0) - if r == c { sigma } else { C64::new(0.0, 0.0) }
+            });
+            cached = Some((sigma, shifted.lu()));
+        }
+        let lu = &cached.as_ref().expect("factorised above").1;
         let cluster: Vec<usize> = (0..n)
             .filter(|&k| {
                 k != j && good[k] && (values[k] - values[j]).norm() <= 1e-6 * (values[j].norm() + 1e-12 * norm)
@@ -404,24 +411,29 @@ fn refine_vectors(a: &DMatrix<f64>, values: &[C64], v: &mut DMatrix<C64>, left: 
                 *x -= q * proj;
             }
         };
-        // A fixed, generic start vector (deterministic output).
-        let mut x = nalgebra::DVector::from_fn(n, |i, _| {
-            C64::new(1.0 + ((7 * i + 3 * j) % 17) as f64 / 17.0, ((5 * i + j) % 11) as f64 / 11.0)
-        });
-        let mut plain = x.clone();
-        for _ in 0..3 {
-            orthogonalise(&mut x, v);
-            if let Some(y) = lu.solve(&x) {
-                x = y.unscale(y.norm().max(f64::MIN_POSITIVE));
+        let iterate = |orthogonal: bool, v: &DMatrix<C64>| {
+            // A fixed, generic start vector (deterministic output).
+            let mut x = nalgebra::DVector::from_fn(n, |i, _| {
+                C64::new(1.0 + ((7 * i + 3 * j) % 17) as f64 / 17.0, ((5 * i + j) % 11) as f64 / 11.0)
+            });
+            for _ in 0..3 {
+                if orthogonal {
+                    orthogonalise(&mut x, v);
+                }
+                if let Some(y) = lu.solve(&x) {
+                    x = y.unscale(y.norm().max(f64::MIN_POSITIVE));
+                }
             }
-            if let Some(y) = lu.solve(&plain) {
-                plain = y.unscale(y.norm().max(f64::MIN_POSITIVE));
+            if orthogonal {
+                orthogonalise(&mut x, v);
             }
-        }
-        orthogonalise(&mut x, v);
-        let x_norm = x.norm();
-        v.set_column(j, &x.unscale(x_norm.max(f64::MIN_POSITIVE)));
+            let norm_x = x.norm().max(f64::MIN_POSITIVE);
+            x.unscale(norm_x)
+        };
+        let x = iterate(true, v);
+        v.set_column(j, &x);
         if column_residual(a, values[j], v, j, left) / norm > REFINE_LIMIT {
+            let plain = iterate(false, v);
             v.set_column(j, &plain);
         }
         good[j] = true;
