@@ -41,6 +41,8 @@ pub fn rule_name(rule: Rule) -> &'static str {
         Rule::unit => "a unit",
         Rule::unit_op => "`*` or `/`",
         Rule::unit_factor => "a unit name",
+        Rule::unit_more => "a unit name",
+        Rule::known_unit => "a unit name",
         Rule::expr => "an expression",
         Rule::add_op => "`+` or `-`",
         Rule::product => "an expression",
@@ -222,6 +224,14 @@ fn syntax_error(file: u32, text: &str, e: &pest::error::Error<Rule>) -> Diagnost
             }
         }
     }
+    // A literal already spelled out by a rule's name (`rotx` in "a rotation (rotx, ...)") is
+    // said once.
+    let names: Vec<String> = wanted.iter().filter(|w| !w.starts_with('`') || w.contains(' ')).cloned().collect();
+    wanted.retain(|w| {
+        let Some(tok) = w.strip_prefix('`').and_then(|t| t.strip_suffix('`')) else { return true };
+        tok.contains(' ')
+            || !names.iter().any(|n| n.split(|c: char| !(c.is_alphanumeric() || c == '_')).any(|word| word == tok))
+    });
     if wanted.iter().any(|w| w.starts_with("an item")) {
         const ITEM_WORDS: [&str; 13] = [
             "`body`",
@@ -243,7 +253,16 @@ fn syntax_error(file: u32, text: &str, e: &pest::error::Error<Rule>) -> Diagnost
     if operators {
         push(&mut wanted, "an operator".to_string());
     }
-    let pos = pos.min(text.len());
+    // Attempts inside a negative lookahead (`!keyword` before a name) can reach past the real
+    // error and stop on whitespace; then pest's own position is the better one.
+    let pest_pos = match e.location {
+        InputLocation::Pos(p) => p,
+        InputLocation::Span((a, _)) => a,
+    };
+    let mut pos = pos.min(text.len());
+    if pest_pos < pos && text[text.floor_char_boundary(pos)..].starts_with(char::is_whitespace) {
+        pos = pest_pos;
+    }
     let found = found_token(text, pos);
     let span = Span::new(file, pos, pos + found.len());
     let message = match &e.variant {
@@ -298,7 +317,7 @@ impl<'t> Walker<'t> {
 
     fn ident(&self, p: Pair<'_, Rule>) -> Ident {
         match p.as_rule() {
-            Rule::ident | Rule::word | Rule::axis | Rule::rot_axis | Rule::law_keyword => {
+            Rule::ident | Rule::word | Rule::axis | Rule::rot_axis | Rule::law_keyword | Rule::known_unit => {
                 Ident { name: p.as_str().to_string(), span: self.span(&p) }
             }
             r => unreachable!("Walker::ident on {r:?}"),
@@ -824,7 +843,7 @@ impl<'t> Walker<'t> {
                 for c in p.into_inner() {
                     match c.as_rule() {
                         Rule::unit_op => divide = c.as_str() == "/",
-                        Rule::unit_factor => {
+                        Rule::unit_factor | Rule::unit_more => {
                             let fspan = self.span(&c);
                             let mut it = c.into_inner();
                             let name = self.ident(it.next()?);
@@ -985,5 +1004,24 @@ impl<'t> Walker<'t> {
             }
             r => unreachable!("Walker::expr_d on {r:?}"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grammar_known_units_match_the_unit_table() {
+        for (name, _, _) in crate::units::UNITS {
+            let parsed =
+                RailParser::parse(Rule::known_unit, name).map(|mut p| p.next().map(|x| x.as_str().to_string()));
+            assert_eq!(parsed.ok().flatten().as_deref(), Some(*name), "`{name}` is not a known_unit in the grammar");
+        }
+        // And nothing else: the grammar's list has as many entries as the table.
+        let grammar = include_str!("grammar.pest");
+        let start = grammar.find("known_unit  = @{").expect("known_unit rule");
+        let body = &grammar[start..grammar[start..].find('}').map_or(grammar.len(), |e| start + e)];
+        assert_eq!(body.matches('"').count() / 2, crate::units::UNITS.len());
     }
 }

@@ -144,3 +144,63 @@ pub fn describe(d: Dim) -> String {
         None => d.to_string(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    // Exact expectations: each factor is the same f64 operation the conversion performs
+    // (a product or quotient of the table's factors), so equality is exact, not approximate.
+    #[test]
+    fn km_per_hour_is_one_over_three_point_six() {
+        assert_eq!(parse_unit("km/h"), Some((1000.0 / 3600.0, Dim::VELOCITY)));
+        // 120 km/h = 33.333... m/s; 120 * (1000/3600) rounds to 33.333333333333336.
+        let (f, _) = parse_unit("km/h").unwrap();
+        assert_eq!(120.0 * f, 33.333333333333336);
+    }
+
+    #[test]
+    fn millimetre_is_a_thousandth() {
+        assert_eq!(parse_unit("mm"), Some((1e-3, Dim::LENGTH)));
+        assert_eq!(parse_unit("mm^2"), Some((1e-3 * 1e-3, Dim::new(0, 2, 0))));
+    }
+
+    #[test]
+    fn kilonewton_per_millimetre_is_a_meganewton_per_metre() {
+        // 1e3 / 1e-3 is exactly 1e6 in binary floating point (checked: it rounds to 1000000.0).
+        assert_eq!(parse_unit("kN/mm"), Some((1e6, Dim::STIFFNESS)));
+        assert_eq!(parse_unit("MN/m"), Some((1e6, Dim::STIFFNESS)));
+    }
+
+    #[test]
+    fn degree_is_pi_over_180() {
+        assert_eq!(parse_unit("deg"), Some((std::f64::consts::PI / 180.0, Dim::NONE)));
+        assert_eq!(parse_unit("rad"), Some((1.0, Dim::NONE)));
+    }
+
+    #[test]
+    fn compound_units_have_their_dimensions() {
+        assert_eq!(parse_unit("kg*m^2"), Some((1.0, Dim::INERTIA)));
+        assert_eq!(parse_unit("N*s/m"), Some((1.0, Dim::DAMPING)));
+        assert_eq!(parse_unit("m/s^2"), Some((1.0, Dim::new(0, 1, -2))));
+        assert_eq!(parse_unit("t"), Some((1000.0, Dim::MASS)));
+        assert_eq!(parse_unit("kg/m/s"), Some((1.0, Dim::new(1, -1, -1))));
+        assert_eq!(parse_unit("rpm"), Some((2.0 * std::f64::consts::PI / 60.0, Dim::new(0, 0, -1))));
+        assert_eq!(parse_unit("GPa"), Some((1e9, Dim::new(1, -1, -2))));
+    }
+
+    #[test]
+    fn unknown_or_malformed_units_are_none() {
+        assert_eq!(parse_unit("furlong"), None);
+        assert_eq!(parse_unit("m^x"), None);
+        assert_eq!(parse_unit("m/"), None);
+        assert_eq!(parse_unit("m^200"), None); // the exponent overflows the dimension's i8
+    }
+
+    #[test]
+    fn describe_names_common_dimensions() {
+        assert_eq!(describe(Dim::FORCE), "kg*m/s^2 (N, force)");
+        assert_eq!(describe(Dim::NONE), "dimensionless");
+        assert_eq!(describe(Dim::new(2, 0, 0)), "kg^2");
+    }
+}

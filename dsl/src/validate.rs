@@ -645,6 +645,8 @@ impl Validator<'_, '_> {
                 d = d.with_help(format!("did you mean `{s}`?"));
             } else if self.body_index.contains_key(&id.name) {
                 d = d.with_help(format!("`{}` is a body, not a value", id.name));
+            } else if let Some(u) = closest(&id.name, units::UNITS.iter().map(|u| u.0)) {
+                d = d.with_help(format!("did you mean the unit `{u}`? (a unit follows a number directly: `2 {u}`)"));
             } else if units::unit(&id.name).is_some() {
                 d = d.with_help(format!(
                     "`{}` is a unit: write it directly after a number, e.g. `2 {}`",
