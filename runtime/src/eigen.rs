@@ -652,30 +652,22 @@ pub fn spectral_radius(values: &[C64]) -> f64 {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::model::Model;
     use crate::reference::HandModel;
 
-    /// Block k of a chain of identical wheelsets: the chain's matrices are
-    /// `I⊗M0`, `I⊗B0 + L⊗B1`, `I⊗C0 + L⊗C1` with L the graph Laplacian of the chain, so the
-    /// orthogonal eigenvectors of L (eigenvalue μ) split it into the blocks
-    /// `(M0, B0 + μ B1, C0 + μ C1)`, `B1 = diag(cc, 0)`, `C1 = diag(kc, kc_psi)`.
+    /// Block μ of a chain (see [`HandModel::chain_block`]) at the chain's parameter values.
     fn chain_block(chain: &HandModel, mu: f64) -> LinearMatrices {
-        let mut single = HandModel::suspended_wheelset();
-        for i in 0..10 {
-            single.set_param(i, chain.param(i));
+        let mut block = HandModel::chain_block(mu);
+        for i in 0..chain.n_params() {
+            block.set_param(i, chain.param(i));
         }
-        let mut lin = single.linear();
-        let (kc, kc_psi, cc) = (chain.param(10), chain.param(11), chain.param(12));
-        lin.b[(0, 0)] += mu * cc;
-        lin.c[(0, 0)] += mu * kc;
-        lin.c[(1, 1)] += mu * kc_psi;
-        lin
+        block.linear()
     }
 
     /// Laplacian eigenvalues: open chain `2 − 2 cos(kπ/N)`, ring `2 − 2 cos(2πk/N)`.
-    fn laplacian_eigenvalues(n: usize, ring: bool) -> Vec<f64> {
+    pub(crate) fn laplacian_eigenvalues(n: usize, ring: bool) -> Vec<f64> {
         let pi = std::f64::consts::PI;
         (0..n)
             .map(|k| {

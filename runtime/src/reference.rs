@@ -85,6 +85,7 @@ enum System {
     Circulatory,
     InvertedTop,
     WheelsetChain { wheelsets: usize, ring: bool },
+    ChainBlock { mu: f64 },
 }
 
 /// A hand-assembled linear model (see the module docs for the systems).
@@ -200,6 +201,21 @@ impl HandModel {
         }
     }
 
+    /// One block of the wheelset chain's exact decomposition: the chain's matrices are
+    /// `I⊗M0`, `I⊗B0 + L⊗B1`, `I⊗C0 + L⊗C1` (L the graph Laplacian of the chain,
+    /// `B1 = diag(cc, 0)`, `C1 = diag(kc, kc_psi)`), so each eigenvalue μ of L (with an
+    /// orthogonal eigenvector) splits off the two-coordinate system
+    /// `(M0, B0 + μ B1, C0 + μ C1)`. Same parameters as [`HandModel::wheelset_chain`].
+    pub fn chain_block(mu: f64) -> Self {
+        let chain = Self::wheelset_chain(1, false);
+        HandModel {
+            name: format!("wheelset_chain_block_{mu}"),
+            system: System::ChainBlock { mu },
+            coords: vec![("y".into(), "m"), ("psi".into(), "rad")],
+            ..chain
+        }
+    }
+
     /// Sets a parameter by name; panics on an unknown name (test and bench set-up only).
     pub fn with(mut self, name: &str, value: f64) -> Self {
         let i = self.param_index(name).unwrap_or_else(|| panic!("{} has no parameter {name}", self.name));
@@ -242,6 +258,14 @@ impl HandModel {
                 b[2] = -(cp * omega);
                 c[0] = -(mass * g * l);
                 c[3] = -(mass * g * l);
+            }
+            System::ChainBlock { mu } => {
+                wheelset_block(p, n, 0, m, b, c);
+                let mu = S::constant(mu);
+                let (kc, kc_psi, cc) = (p[10], p[11], p[12]);
+                b[0] = b[0] + mu * cc;
+                c[0] = c[0] + mu * kc;
+                c[3] = c[3] + mu * kc_psi;
             }
             System::WheelsetChain { wheelsets, ring } => {
                 for w in 0..wheelsets {

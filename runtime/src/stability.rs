@@ -501,6 +501,26 @@ mod tests {
     }
 
     #[test]
+    fn chain_critical_speed_is_the_lowest_of_its_blocks() {
+        // The open chain of 6 wheelsets splits exactly into blocks (M0, B0 + μB1, C0 + μC1),
+        // μ = 2 − 2cos(kπ/6) (HandModel::chain_block): the chain loses stability at the lowest
+        // critical speed of its blocks, and regains it never. Scanned independently (the
+        // 24th-order chain against six 4th-order blocks), both refined to 1e-9.
+        let mut chain = HandModel::wheelset_chain(6, false);
+        let opts = CriticalOptions::default();
+        let whole = critical_speed(&mut chain, &opts).unwrap();
+        let mut lowest = f64::INFINITY;
+        for mu in crate::eigen::tests::laplacian_eigenvalues(6, false) {
+            let mut block = HandModel::chain_block(mu);
+            if let Some(v) = critical_speed(&mut block, &opts).unwrap().critical_speed {
+                lowest = lowest.min(v);
+            }
+        }
+        let found = whole.critical_speed.expect("the chain is unstable below 150 m/s");
+        assert!(rel(found, lowest) < 1e-6, "chain {found} vs blocks {lowest}");
+    }
+
+    #[test]
     fn brent_finds_a_cubic_root() {
         // x³ − 2x − 5 = 0 (Wallis's example), root 2.0945514815423265.
         let mut f = |x: f64| Ok(x * x * x - 2.0 * x - 5.0);
