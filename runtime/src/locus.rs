@@ -62,13 +62,31 @@ pub fn match_roots(
     vectors: &DMatrix<C64>,
 ) -> Vec<usize> {
     let n = values.len();
-    let similarity = prev_vectors.adjoint() * vectors;
+    // |PᴴV| from real products (nalgebra multiplies real matrices with a blocked kernel):
+    // Re(PᴴV) = PrᵀVr + PiᵀVi, Im(PᴴV) = PrᵀVi − PiᵀVr.
+    let (pr, pi) = (prev_vectors.map(|z| z.re), prev_vectors.map(|z| z.im));
+    let (vr, vi) = (vectors.map(|z| z.re), vectors.map(|z| z.im));
+    let re = pr.tr_mul(&vr) + pi.tr_mul(&vi);
+    let im = pr.tr_mul(&vi) - pi.tr_mul(&vr);
+    let similarity = re.zip_map(&im, |a, b| C64::new(a, b));
+    let score = |i: usize, j: usize| {
+        let dist = (values[j] - prev_values[i]).norm() / (prev_values[i].norm() + values[j].norm() + f64::MIN_POSITIVE);
+        similarity[(i, j)].norm() - dist
+    };
+    let scores = DMatrix::from_fn(n, n, score);
+    // Fast path: when every branch's best continuation is a different root, the greedy
+    // assignment below picks exactly those (each pick is some row's maximum).
+    let best: Vec<usize> = (0..n)
+        .map(|i| (0..n).max_by(|&a, &b| scores[(i, a)].total_cmp(&scores[(i, b)]).then_with(|| b.cmp(&a))).unwrap_or(0))
+        .collect();
+    let mut seen = vec![false; n];
+    if best.iter().all(|&j| !std::mem::replace(&mut seen[j], true)) {
+        return best;
+    }
     let mut pairs: Vec<(f64, usize, usize)> = Vec::with_capacity(n * n);
     for i in 0..n {
         for j in 0..n {
-            let dist =
-                (values[j] - prev_values[i]).norm() / (prev_values[i].norm() + values[j].norm() + f64::MIN_POSITIVE);
-            pairs.push((similarity[(i, j)].norm() - dist, i, j));
+            pairs.push((scores[(i, j)], i, j));
         }
     }
     pairs.sort_by(|a, b| b.0.total_cmp(&a.0).then_with(|| a.1.cmp(&b.1)).then_with(|| a.2.cmp(&b.2)));
