@@ -33,13 +33,15 @@
 use std::collections::HashMap;
 use std::fmt;
 
+use rail_runtime::elementary;
+
 pub mod print;
 pub mod schedule;
 pub mod table;
 pub mod taylor;
 
 pub use print::latex_symbol;
-pub use schedule::{schedule, Schedule};
+pub use schedule::{Schedule, schedule};
 pub use table::{Interp, Table, TableId};
 
 /// An expression: an index into its [`Arena`].
@@ -93,35 +95,13 @@ impl Func {
             Func::Exp => x.exp(),
             Func::Ln => x.ln(),
             Func::Abs => x.abs(),
-            Func::Sign => {
-                if x > 0.0 {
-                    1.0
-                } else if x < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            }
+            // The non-standard functions come from the runtime, so that generated code, the tape
+            // and `eval` share one definition (and one result bit for bit).
+            Func::Sign => elementary::sign(x),
             Func::Tanh => x.tanh(),
             Func::Atan => x.atan(),
-            Func::Relu => {
-                if x > 0.0 {
-                    x
-                } else if x <= 0.0 {
-                    0.0
-                } else {
-                    x
-                }
-            }
-            Func::Heaviside => {
-                if x > 0.0 {
-                    1.0
-                } else if x <= 0.0 {
-                    0.0
-                } else {
-                    x
-                }
-            }
+            Func::Relu => elementary::relu(x),
+            Func::Heaviside => elementary::heaviside(x),
         }
     }
     /// All functions, in declaration order (for tests and emitters that tabulate them).
@@ -414,7 +394,8 @@ impl Arena {
                 if coeffs[j].1 != c {
                     continue;
                 }
-                let others: Vec<ExprId> = factors.iter().enumerate().filter(|&(q, _)| q != p).map(|(_, &g)| g).collect();
+                let others: Vec<ExprId> =
+                    factors.iter().enumerate().filter(|&(q, _)| q != p).map(|(_, &g)| g).collect();
                 let r = self.mul(&others);
                 let mut terms = Vec::with_capacity(coeffs.len());
                 terms.push(self.scale(c, r));
@@ -513,11 +494,12 @@ impl Arena {
         out.sort();
         // A number times a single sum is distributed, as in SymPy: 2(x + y) -> 2x + 2y, so
         // that negation and subtraction of sums cancel term by term.
-        if coeff != 1.0 && out.len() == 1 {
-            if let Node::Add(ts) = self.node(out[0]).clone() {
-                let scaled: Vec<ExprId> = ts.iter().map(|&t| self.scale(coeff, t)).collect();
-                return self.add(&scaled);
-            }
+        if coeff != 1.0
+            && out.len() == 1
+            && let Node::Add(ts) = self.node(out[0]).clone()
+        {
+            let scaled: Vec<ExprId> = ts.iter().map(|&t| self.scale(coeff, t)).collect();
+            return self.add(&scaled);
         }
         if coeff != 1.0 {
             out.insert(0, self.num(coeff));
@@ -547,9 +529,9 @@ impl Arena {
         let (b, k) = (self.as_num(base), self.as_num(exp));
         match (b, k) {
             (Some(b), Some(k)) if pow_f64(b, k).is_finite() => return self.num(pow_f64(b, k)),
-            (_, Some(k)) if k == 0.0 => return self.one(),
-            (_, Some(k)) if k == 1.0 => return base,
-            (Some(b), _) if b == 1.0 => return self.one(),
+            (_, Some(0.0)) => return self.one(),
+            (_, Some(1.0)) => return base,
+            (Some(1.0), _) => return self.one(),
             _ => {}
         }
         if let Some(k) = k {
@@ -613,10 +595,10 @@ impl Arena {
             Node::Add(ts) => {
                 let mut lead: Option<(ExprId, f64)> = None;
                 for &t in ts.iter() {
-                    if let (c, Some(rest)) = self.split_coeff(t) {
-                        if lead.is_none_or(|(r, _)| rest < r) {
-                            lead = Some((rest, c));
-                        }
+                    if let (c, Some(rest)) = self.split_coeff(t)
+                        && lead.is_none_or(|(r, _)| rest < r)
+                    {
+                        lead = Some((rest, c));
                     }
                 }
                 lead.is_some_and(|(_, c)| c < 0.0)
@@ -689,7 +671,8 @@ impl Arena {
                     if self.is_zero(di) {
                         continue;
                     }
-                    let mut parts: Vec<ExprId> = fs.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, &f)| f).collect();
+                    let mut parts: Vec<ExprId> =
+                        fs.iter().enumerate().filter(|&(j, _)| j != i).map(|(_, &f)| f).collect();
                     parts.push(di);
                     terms.push(self.mul(&parts));
                 }

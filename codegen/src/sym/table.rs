@@ -25,6 +25,8 @@
 //! equals the linear table's for every `x`, so at a breakpoint the derivative is the slope of
 //! the segment to the right (and of the end segments outside the range).
 
+use rail_runtime::elementary;
+
 use super::{Arena, ExprId, Node, SymError};
 
 /// A table: an index into [`Arena::tables`].
@@ -71,17 +73,11 @@ impl Table {
     }
 
     /// The table's value at `x`, by the rule in the module doc.
+    /// Delegates to `rail_runtime::elementary`, which generated code and the tape call too.
     pub fn eval(&self, x: f64) -> f64 {
-        if x.is_nan() {
-            return f64::NAN;
-        }
-        let i = self.segment(x);
         match self.interp {
-            Interp::Linear => {
-                let s = (self.ys[i + 1] - self.ys[i]) / (self.xs[i + 1] - self.xs[i]);
-                self.ys[i] + s * (x - self.xs[i])
-            }
-            Interp::Step => self.ys[i],
+            Interp::Linear => elementary::table_linear(&self.xs, &self.ys, x),
+            Interp::Step => elementary::table_step(&self.xs, &self.ys, x),
         }
     }
 }
@@ -126,10 +122,10 @@ impl Arena {
                 xs[i + 1]
             )));
         }
-        if interp == Interp::Linear {
-            if let Some(i) = (0..xs.len() - 1).position(|i| !((ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i])).is_finite()) {
-                return Err(err(format!("the slope of segment {i} overflows")));
-            }
+        if interp == Interp::Linear
+            && let Some(i) = (0..xs.len() - 1).position(|i| !((ys[i + 1] - ys[i]) / (xs[i + 1] - xs[i])).is_finite())
+        {
+            return Err(err(format!("the slope of segment {i} overflows")));
         }
         let key = TableKey { name: name.to_string(), interp, xs: bits(&xs), ys: bits(&ys) };
         if let Some(&t) = self.table_memo.get(&key) {
@@ -173,9 +169,8 @@ impl Arena {
         }
         let n = table.xs.len();
         let xs = table.xs[..n - 1].to_vec();
-        let ys: Vec<f64> = (0..n - 1)
-            .map(|i| (table.ys[i + 1] - table.ys[i]) / (table.xs[i + 1] - table.xs[i]))
-            .collect();
+        let ys: Vec<f64> =
+            (0..n - 1).map(|i| (table.ys[i + 1] - table.ys[i]) / (table.xs[i + 1] - table.xs[i])).collect();
         let name = format!("{}_slope", table.name);
         // Cannot fail: add_table checked that every slope of a linear table is finite.
         let s = self.add_table(&name, Interp::Step, xs, ys).ok()?;
