@@ -68,7 +68,7 @@ pub fn match_roots(
     let (vr, vi) = (vectors.map(|z| z.re), vectors.map(|z| z.im));
     let re = pr.tr_mul(&vr) + pi.tr_mul(&vi);
     let im = pr.tr_mul(&vi) - pi.tr_mul(&vr);
-    let similarity = re.zip_map(&im, |a, b| C64::new(a, b));
+    let similarity = re.zip_map(&im, C64::new);
     let score = |i: usize, j: usize| {
         let dist = (values[j] - prev_values[i]).norm() / (prev_values[i].norm() + values[j].norm() + f64::MIN_POSITIVE);
         similarity[(i, j)].norm() - dist
