@@ -38,10 +38,9 @@ fn forcing_linearises_to_minus_b_and_c() {
             let mut down = zero.clone();
             up[j] = eps;
             down[j] = -eps;
-            for (what, mat, hp, hm) in [
-                ("C", &c0, h(&up, &zero), h(&down, &zero)),
-                ("B", &b0, h(&zero, &up), h(&zero, &down)),
-            ] {
+            for (what, mat, hp, hm) in
+                [("C", &c0, h(&up, &zero), h(&down, &zero)), ("B", &b0, h(&zero, &up), h(&zero, &down))]
+            {
                 for i in 0..n {
                     let slope = (hp[i] - hm[i]) / (2.0 * eps);
                     assert!(
@@ -120,11 +119,9 @@ fn profile_table_flange_and_track_input() {
 
     // Flange: ∂Π/∂y = 2 ky y + kf (|y| − 8 mm) sign(y) beyond the clearance, 2 ky y inside.
     let (ky, kf) = (val("ky"), val("kf"));
-    for (y, want) in [
-        (0.005, 2.0 * ky * 0.005),
-        (0.012, 2.0 * ky * 0.012 + kf * 0.004),
-        (-0.012, -2.0 * ky * 0.012 - kf * 0.004),
-    ] {
+    for (y, want) in
+        [(0.005, 2.0 * ky * 0.005), (0.012, 2.0 * ky * 0.012 + kf * 0.004), (-0.012, -2.0 * ky * 0.012 - kf * 0.004)]
+    {
         let vars = eom.symbols.values(n_vars, &p, &[y, 0.0], &[0.0, 0.0], 0.0);
         let got = eom.arena.eval(d.terms[0].potential, &vars);
         // Sums of two products: 1e-12 relative.

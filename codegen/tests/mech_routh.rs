@@ -153,10 +153,7 @@ fn spin_of_an_unsymmetric_body_is_reported_at_the_cyclic_declaration() {
     assert_eq!(e.span, model.spans.cyclics[1]);
     let text = &model.sources[0].text;
     assert_eq!(line_of(text, e.span.start), 16, "the line of `cyclic beta`");
-    assert_eq!(
-        e.message,
-        "`beta` is declared cyclic, but the kinetic energy T depends on it (through body `axle`)"
-    );
+    assert_eq!(e.message, "`beta` is declared cyclic, but the kinetic energy T depends on it (through body `axle`)");
     let help = e.help.as_deref().unwrap();
     assert!(help.contains("inertia is not symmetric about that axis"), "{help}");
     assert!(help.contains("Jx = Jz"), "{help}");
@@ -172,10 +169,7 @@ fn spring_on_the_spinning_frame_is_reported_at_the_cyclic_declaration() {
     let e = &errs[0];
     assert_eq!(e.span, model.spans.cyclics[1]);
     assert_eq!(line_of(&model.sources[0].text, e.span.start), 12);
-    assert_eq!(
-        e.message,
-        "`beta` is declared cyclic, but the potential energy Π depends on it (through spring `lat`)"
-    );
+    assert_eq!(e.message, "`beta` is declared cyclic, but the potential energy Π depends on it (through spring `lat`)");
     assert_eq!(e.labels[0].0, model.spans.elements[0]);
     assert!(e.help.as_deref().unwrap().contains("sub-frame"));
 }

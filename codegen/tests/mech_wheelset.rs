@@ -87,8 +87,7 @@ fn wheelset_suspended_equals_seed_eq3_symbolically() {
         let m2 = a.num(-2.0);
         [a.mul(&[two, ky]), a.mul(&[m2, f]), a.mul(&[two, f, d, g, inv_r0]), a.mul(&[two, kx, b2])]
     };
-    for (name, got, want) in
-        [("M", &eom.linear.m, m_want), ("B", &eom.linear.b, b_want), ("C", &eom.linear.c, c_want)]
+    for (name, got, want) in [("M", &eom.linear.m, m_want), ("B", &eom.linear.b, b_want), ("C", &eom.linear.c, c_want)]
     {
         for i in 0..4 {
             let diff = a.sub(got[i], want[i]);
@@ -164,8 +163,5 @@ fn free_wheelset_hunts_at_the_klingel_wavelength_for_large_creep() {
     let v = p("V");
     let wavelength = 2.0 * std::f64::consts::PI * v / omega;
     let klingel = 2.0 * std::f64::consts::PI * (p("d") * p("r0") / p("gamma")).sqrt();
-    assert!(
-        rel_err(wavelength, klingel) < 1e-6,
-        "wavelength {wavelength} m, Klingel {klingel} m, roots {roots:?}"
-    );
+    assert!(rel_err(wavelength, klingel) < 1e-6, "wavelength {wavelength} m, Klingel {klingel} m, roots {roots:?}");
 }

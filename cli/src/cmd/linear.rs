@@ -25,8 +25,7 @@ pub struct Args {
 /// Derives the model's equations; derivation errors are bad input, rendered against its sources.
 pub fn derive(model: &rail_dsl::ir::Model) -> Result<mechanics::Derivation, Failure> {
     mechanics::derive_detailed(model, &DeriveOptions::default()).map_err(|diags| {
-        let sources: Vec<(String, String)> =
-            model.sources.iter().map(|s| (s.path.clone(), s.text.clone())).collect();
+        let sources: Vec<(String, String)> = model.sources.iter().map(|s| (s.path.clone(), s.text.clone())).collect();
         Failure::BadInput(rail_dsl::diag::render(&diags, &sources, common::stderr_color()))
     })
 }

@@ -97,12 +97,13 @@ fn track_signal(ctx: &mut Ctx, speed: ExprId, x_w: ExprId, errors: &mut Vec<Diag
             (ir::InputKind::Lateral, ir::Signal::Samples { path, samples }) => {
                 match PiecewiseLinear::through(samples) {
                     Some(f) => terms.push(f.value(ctx, x)),
-                    None => errors.push(
-                        Diagnostic::error(
-                            span_of(&model.spans.inputs, i),
-                            format!("input `{}`: the samples of `{path}` need at least two rows with increasing x", input.name),
+                    None => errors.push(Diagnostic::error(
+                        span_of(&model.spans.inputs, i),
+                        format!(
+                            "input `{}`: the samples of `{path}` need at least two rows with increasing x",
+                            input.name
                         ),
-                    ),
+                    )),
                 }
             }
         }
@@ -254,7 +255,7 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
             let fx = ctx.scale3(forces.longitudinal, e_long);
             let fy = ctx.scale3(forces.lateral, e_lat);
             let force = ctx.add3(fx, fy);
-            for i in 0..n {
+            for (i, gen_i) in generalized.iter_mut().enumerate() {
                 let qd = ctx.v.qd[i];
                 let dv = vp.map(|e| ctx.a.diff(e, qd));
                 let mut q = ctx.dot(force, dv);
@@ -264,7 +265,7 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
                     q = ctx.a.add2(q, m);
                 }
                 if !ctx.a.is_zero(q) {
-                    generalized[i].push(q);
+                    gen_i.push(q);
                 }
             }
             WheelContact { rolling_radius: r, velocity: vp, creepages, forces }

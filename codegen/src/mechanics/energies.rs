@@ -54,10 +54,7 @@ pub struct Raw {
 fn symmetric_about(ctx: &Ctx, i: &M3, axis: ir::Axis) -> bool {
     let a = axis.index();
     let (j, k) = ((a + 1) % 3, (a + 2) % 3);
-    i[j][j] == i[k][k]
-        && [(a, j), (a, k), (j, k), (j, a), (k, a), (k, j)]
-            .iter()
-            .all(|&(r, c)| ctx.a.is_zero(i[r][c]))
+    i[j][j] == i[k][k] && [(a, j), (a, k), (j, k), (j, a), (k, a), (k, j)].iter().all(|&(r, c)| ctx.a.is_zero(i[r][c]))
 }
 
 pub fn lower_inertia(ctx: &mut Ctx, body: &ir::Body) -> M3 {
@@ -98,8 +95,7 @@ impl PiecewiseLinear {
         if points.len() < 2 || points.windows(2).any(|w| w[1].0 <= w[0].0) {
             return None;
         }
-        let slopes: Vec<f64> =
-            points.windows(2).map(|w| (w[1].1 - w[0].1) / (w[1].0 - w[0].0)).collect();
+        let slopes: Vec<f64> = points.windows(2).map(|w| (w[1].1 - w[0].1) / (w[1].0 - w[0].0)).collect();
         let (x0, f0, s0) = (points[0].0, points[0].1, slopes[0]);
         // F = f0 + s0 (x − x0) + Σ_k (s_k − s_{k−1}) (x − x_k + |x − x_k|)/2
         let mut alpha = f0 - s0 * x0;
@@ -182,21 +178,21 @@ pub fn energies(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<Raw, Vec<Diagnostic>> 
     }
     for (i, el) in model.elements.iter().enumerate() {
         let source = Source::Element(ir::ElementId(i as u32));
-        let axes: Vec<(usize, Option<&ir::Characteristic>, Option<&ir::Expr>)> =
-            match &el.direction {
-                ir::Direction::Axis(axis, ch) => vec![(axis.index(), Some(ch), None)],
-                ir::Direction::Diagonal(ks) => (0..3).map(|j| (j, None, Some(&ks[j]))).collect(),
-            };
+        let axes: Vec<(usize, Option<&ir::Characteristic>, Option<&ir::Expr>)> = match &el.direction {
+            ir::Direction::Axis(axis, ch) => vec![(axis.index(), Some(ch), None)],
+            ir::Direction::Diagonal(ks) => (0..3).map(|j| (j, None, Some(&ks[j]))).collect(),
+        };
         let mut terms = Vec::new();
         for (axis, ch, coeff) in axes {
             let lin = match (ch, coeff) {
                 (Some(ir::Characteristic::Linear(k)), _) | (None, Some(k)) => Some(k),
                 _ => None,
             };
-            if let Some(k) = lin {
-                if matches!(k, ir::Expr::Num(x) if *x == 0.0) {
-                    continue;
-                }
+            // A zero coefficient of a 3-D element (e.g. `kz = 0`) contributes nothing.
+            if let Some(ir::Expr::Num(x)) = lin
+                && *x == 0.0
+            {
+                continue;
             }
             let u = extension(ctx, kin, el, axis);
             let term = match (el.kind, lin, ch) {
@@ -215,11 +211,7 @@ pub fn energies(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<Raw, Vec<Diagnostic>> 
                     let p = ctx.a.mul2(c, ud2);
                     ctx.a.scale(0.5, p)
                 }
-                (
-                    ir::ElementKind::Spring,
-                    None,
-                    Some(ir::Characteristic::DeadBand { clearance, stiffness }),
-                ) => {
+                (ir::ElementKind::Spring, None, Some(ir::Characteristic::DeadBand { clearance, stiffness })) => {
                     // Π = ½ k relu(|u| − c)², relu(x) = (x + |x|)/2: zero inside the clearance.
                     let c = ctx.lower(clearance);
                     let k = ctx.lower(stiffness);

@@ -188,16 +188,8 @@ pub fn equations(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces) -> Equa
     let params = ctx.v.params.clone();
     let dparam = params
         .iter()
-        .map(|&pv| {
-            [&m0, &b0, &c0].map(|mat| mat.iter().map(|&e| ctx.a.diff(e, pv)).collect::<Vec<_>>())
-        })
+        .map(|&pv| [&m0, &b0, &c0].map(|mat| mat.iter().map(|&e| ctx.a.diff(e, pv)).collect::<Vec<_>>()))
         .collect();
 
-    Equations {
-        mass,
-        forcing,
-        terms,
-        linear: Linearized { m: m0, b: b0, c: c0, dparam },
-        warnings,
-    }
+    Equations { mass, forcing, terms, linear: Linearized { m: m0, b: b0, c: c0, dparam }, warnings }
 }

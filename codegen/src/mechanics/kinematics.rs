@@ -121,14 +121,8 @@ impl<'m> Ctx<'m> {
     /// The total time derivative `ė = Σ ∂e/∂q_i q̇_i + Σ ∂e/∂q_c q̇_c + ∂e/∂t`.
     pub fn tdiff(&mut self, e: ExprId) -> ExprId {
         let mut terms = Vec::new();
-        let pairs: Vec<(VarId, VarId)> = self
-            .v
-            .q
-            .iter()
-            .zip(&self.v.qd)
-            .chain(self.v.qc.iter().zip(&self.v.qcd))
-            .map(|(&x, &xd)| (x, xd))
-            .collect();
+        let pairs: Vec<(VarId, VarId)> =
+            self.v.q.iter().zip(&self.v.qd).chain(self.v.qc.iter().zip(&self.v.qcd)).map(|(&x, &xd)| (x, xd)).collect();
         for (x, xd) in pairs {
             let d = self.a.diff(e, x);
             if !self.a.is_zero(d) {

@@ -91,16 +91,15 @@ pub fn derive(model: &ir::Model, opts: &DeriveOptions) -> Result<Eom, Vec<Diagno
 /// [`derive`], keeping the intermediate results.
 pub fn derive_detailed(model: &ir::Model, opts: &DeriveOptions) -> Result<Derivation, Vec<Diagnostic>> {
     let mut ctx = kinematics::Ctx::new(model);
-    let kin: Vec<kinematics::BodyKin> =
-        model.bodies.iter().map(|b| kinematics::body_kinematics(&mut ctx, b)).collect();
+    let kin: Vec<kinematics::BodyKin> = model.bodies.iter().map(|b| kinematics::body_kinematics(&mut ctx, b)).collect();
     let raw = energies::energies(&mut ctx, &kin);
     let contacts = contact::contacts(&mut ctx, &kin);
     let mut errors = Vec::new();
     let raw = raw.map_err(|e| errors.extend(e)).ok();
-    if let Some(raw) = &raw {
-        if let Err(e) = routh::check_cyclic(&mut ctx, &kin, raw) {
-            errors.extend(e);
-        }
+    if let Some(raw) = &raw
+        && let Err(e) = routh::check_cyclic(&mut ctx, &kin, raw)
+    {
+        errors.extend(e);
     }
     let contacts = contacts.map_err(|e| errors.extend(e)).ok();
     let (Some(raw), Some(contacts), true) = (raw, contacts, errors.is_empty()) else {

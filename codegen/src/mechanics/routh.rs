@@ -118,7 +118,8 @@ fn depends_numerically(ctx: &mut Ctx, part: ExprId, var: VarId, points: &[Vec<f6
         p.resize(ctx.a.n_vars(), 0.0);
         let dv = ctx.a.eval(d, &p);
         let scale: f64 = ctx.a.eval_many(&terms, &p).iter().map(|x| x.abs()).sum();
-        !(dv.abs() <= 1e-9 * scale) || (scale == 0.0 && dv != 0.0)
+        // NaN counts as a dependence (it cannot be shown absent).
+        dv.is_nan() || dv.abs() > 1e-9 * scale || (scale == 0.0 && dv != 0.0)
     })
 }
 
@@ -139,11 +140,8 @@ pub fn check_cyclic(ctx: &mut Ctx, kin: &[BodyKin], raw: &Raw) -> Result<(), Vec
             ("potential energy Π", &raw.potential),
             ("dissipation function Φ", &raw.dissipation),
         ] {
-            let culprits: Vec<Part> = parts
-                .iter()
-                .copied()
-                .filter(|p| depends_numerically(ctx, p.expr, var, &points))
-                .collect();
+            let culprits: Vec<Part> =
+                parts.iter().copied().filter(|p| depends_numerically(ctx, p.expr, var, &points)).collect();
             if culprits.is_empty() {
                 continue;
             }
@@ -158,9 +156,7 @@ pub fn check_cyclic(ctx: &mut Ctx, kin: &[BodyKin], raw: &Raw) -> Result<(), Vec
             );
             for p in &culprits {
                 let (span, label) = match p.source {
-                    Source::Body(b) | Source::Gravity(b) => {
-                        (span_of(&model.spans.bodies, b.index()), "this body")
-                    }
+                    Source::Body(b) | Source::Gravity(b) => (span_of(&model.spans.bodies, b.index()), "this body"),
                     Source::Element(e) => (span_of(&model.spans.elements, e.index()), "this element"),
                 };
                 d = d.with_label(span, label);
@@ -240,7 +236,7 @@ pub fn solve(ctx: &mut Ctx, mut a: Vec<Vec<ExprId>>, mut b: Vec<ExprId>, point: 
         let (piv, val) = (k..n)
             .map(|r| (r, ctx.a.eval(a[r][k], &p).abs()))
             .fold((k, -1.0), |best, x| if x.1 > best.1 { x } else { best });
-        if !(val > 0.0) {
+        if val.is_nan() || val <= 0.0 {
             return None;
         }
         a.swap(k, piv);
@@ -250,8 +246,9 @@ pub fn solve(ctx: &mut Ctx, mut a: Vec<Vec<ExprId>>, mut b: Vec<ExprId>, point: 
                 continue;
             }
             let f = ctx.a.div(a[r][k], a[k][k]);
-            for j in k..n {
-                let t = ctx.a.mul2(f, a[k][j]);
+            let pivot_row = a[k].clone();
+            for (j, &akj) in pivot_row.iter().enumerate().skip(k) {
+                let t = ctx.a.mul2(f, akj);
                 a[r][j] = ctx.a.sub(a[r][j], t);
             }
             let t = ctx.a.mul2(f, b[k]);
@@ -309,10 +306,8 @@ pub fn eliminate(ctx: &mut Ctx, raw: &Raw, treatment: CyclicTreatment) -> Result
         }
         CyclicTreatment::Routh => {
             // p_c = Σ_d A_cd q̇_d + b_c (T is quadratic in the velocities): A x = α − b.
-            let a: Vec<Vec<ExprId>> = momenta_expr
-                .iter()
-                .map(|&pc| qcd.iter().map(|&v| ctx.a.diff(pc, v)).collect())
-                .collect();
+            let a: Vec<Vec<ExprId>> =
+                momenta_expr.iter().map(|&pc| qcd.iter().map(|&v| ctx.a.diff(pc, v)).collect()).collect();
             let no_cyclic_velocity = ctx.zero_map(&qcd);
             let b: Vec<ExprId> = momenta_expr
                 .iter()
@@ -367,16 +362,5 @@ pub fn eliminate(ctx: &mut Ctx, raw: &Raw, treatment: CyclicTreatment) -> Result
     let r00 = ctx.a.subs(rl, &l0);
     let r0 = ctx.a.neg(r00);
 
-    Ok(Reduced {
-        kinetic,
-        potential,
-        dissipation,
-        routhian,
-        r2,
-        r1,
-        r0,
-        cyclic_velocity,
-        rates,
-        momenta,
-    })
+    Ok(Reduced { kinetic, potential, dissipation, routhian, r2, r1, r0, cyclic_velocity, rates, momenta })
 }
