@@ -590,6 +590,11 @@ mod tests {
         let r = lyapunov_analysis(&unstable, &LyapunovOptions::default()).unwrap();
         assert!(r.residual < 1e-9);
         assert!(!r.p_positive_definite, "unstable at 140 m/s, so P is indefinite");
+        // A ring of identical wheelsets (double roots): nalgebra's Schur must converge within
+        // its cap (DESIGN.md: its uncapped variant hung on such chains).
+        let ring = HandModel::wheelset_chain(6, true).with("V", 50.0);
+        let r = lyapunov_analysis(&ring, &LyapunovOptions::default()).unwrap();
+        assert!(r.residual < 1e-9 && r.p_positive_definite, "ring residual {:e}", r.residual);
     }
 
     #[test]
