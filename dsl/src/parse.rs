@@ -52,7 +52,7 @@ pub fn rule_name(rule: Rule) -> &'static str {
         Rule::power => "an expression",
         Rule::atom => "a value",
         Rule::quantity => "a number",
-        Rule::call => "a function call",
+        Rule::call_arg => "a function argument `(...)`",
         Rule::name => "a name",
         Rule::paren => "`(`",
         Rule::arg => "an argument",
@@ -123,10 +123,21 @@ pub fn parse(file: u32, text: &str) -> Result<File, Vec<Diagnostic>> {
     if let Some(d) = check_nesting(file, text) {
         return Err(vec![d]);
     }
-    pest::set_error_detail(true);
+    // Tracking every attempt for the "expected ..." list costs time, so a file is parsed without
+    // it first and again with it only when it has a syntax error. The switch is process-global;
+    // concurrent parses may see it on, which costs time but not correctness.
+    pest::set_error_detail(false);
     let mut pairs = match RailParser::parse(Rule::file, text) {
         Ok(p) => p,
-        Err(e) => return Err(vec![syntax_error(file, text, &e)]),
+        Err(_) => {
+            pest::set_error_detail(true);
+            let err = RailParser::parse(Rule::file, text).err();
+            pest::set_error_detail(false);
+            return Err(vec![match err {
+                Some(e) => syntax_error(file, text, &e),
+                None => Diagnostic::error(Span::new(file, 0, 0), "syntax error"),
+            }]);
+        }
     };
     let mut w = Walker { file, text, errors: Vec::new() };
     let parsed = match pairs.next() {
@@ -970,20 +981,22 @@ impl<'t> Walker<'t> {
             }
             Rule::name => {
                 let span = self.span(&p);
-                let id = self.ident(p.into_inner().next()?);
-                Some((Expr { kind: ExprKind::Name(id), span }, 1))
-            }
-            Rule::call => {
-                let span = self.span(&p);
                 let mut it = p.into_inner();
-                let f = self.ident(it.next()?);
-                let (arg, depth) = self.expr_d(it.next()?)?;
-                if depth + 1 > MAX_EXPR_DEPTH {
-                    self.errors
-                        .push(Diagnostic::error(span, format!("expression nested more than {MAX_EXPR_DEPTH} deep")));
-                    return None;
+                let id = self.ident(it.next()?);
+                match it.next() {
+                    None => Some((Expr { kind: ExprKind::Name(id), span }, 1)),
+                    Some(arg) => {
+                        let (arg, depth) = self.expr_d(arg.into_inner().next()?)?;
+                        if depth + 1 > MAX_EXPR_DEPTH {
+                            self.errors.push(Diagnostic::error(
+                                span,
+                                format!("expression nested more than {MAX_EXPR_DEPTH} deep"),
+                            ));
+                            return None;
+                        }
+                        Some((Expr { kind: ExprKind::Call(id, Box::new(arg)), span }, depth + 1))
+                    }
                 }
-                Some((Expr { kind: ExprKind::Call(f, Box::new(arg)), span }, depth + 1))
             }
             Rule::quantity => {
                 let span = self.span(&p);
