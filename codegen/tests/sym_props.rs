@@ -265,8 +265,11 @@ fn point() -> impl Strategy<Value = [f64; 3]> {
 }
 
 fn config() -> ProptestConfig {
-    // Small counts keep the debug test suite fast; raise PROPTEST_CASES for a longer run.
-    ProptestConfig { cases: 256, ..ProptestConfig::default() }
+    // Small counts keep the debug test suite fast; PROPTEST_CASES=20000 gives a longer run.
+    // About one case in five is rejected as ill-conditioned (see `usable`); the reject limit
+    // is raised so that long runs do not abort on the count alone.
+    let cases = std::env::var("PROPTEST_CASES").ok().and_then(|c| c.parse().ok()).unwrap_or(256);
+    ProptestConfig { cases, max_global_rejects: 1_000_000, ..ProptestConfig::default() }
 }
 
 proptest! {
@@ -319,19 +322,25 @@ proptest! {
         let d = c.a.diff(e, c.vid[k]);
         let exact = c.a.eval(d, &x);
         // Richardson-extrapolated central differences: D(h) = (f(x+h) − f(x−h))/2h has error
-        // h² f'''/6 + O(h⁴); (4 D(h/2) − D(h))/3 cancels the h² term, leaving O(h⁴) ≈ 1e-12·f⁽⁵⁾
-        // at h = 1e-3, plus rounding of about ε·mag/h ≈ 2e-13·mag. Denominators stay above 0.05
-        // so the derivatives of the trees are bounded by a modest multiple of mag; 1e-6·(mag+|f'|)
-        // is far above both errors and far below any wrong derivative.
+        // h² f'''/6 + O(h⁴), and R(h) = (4 D(h/2) − D(h))/3 cancels the h² term, leaving O(h⁴).
+        // Rounding adds about ε·mag/h ≈ 1e-12·mag at h/4 = 2.5e-4. The O(h⁴) term is not bounded
+        // by mag for fast oscillations (cos(exp(3x)) has f⁽⁵⁾ ~ 1e12), so it is estimated from
+        // the differences themselves: R(h/2) is off by about |R(h) − R(h/2)|/16, and that
+        // estimate (which never looks at the symbolic derivative) is added to the tolerance.
+        // Cases the differences cannot resolve to 1e-4 are skipped, so a wrong derivative (off
+        // by O(1) relative) is always caught.
         let f = |c: &Ctx, dx: f64| {
             let mut y = x;
             y[k] += dx;
             c.a.eval(e, &y)
         };
-        let dh = (f(&c, h) - f(&c, -h)) / (2.0 * h);
-        let dh2 = (f(&c, h / 2.0) - f(&c, -h / 2.0)) / h;
-        let fd = (4.0 * dh2 - dh) / 3.0;
-        let tol = 1e-6 * (r.mag + exact.abs()).max(1.0);
+        let d = |c: &Ctx, h: f64| (f(c, h) - f(c, -h)) / (2.0 * h);
+        let rich = |c: &Ctx, h: f64| (4.0 * d(c, h / 2.0) - d(c, h)) / 3.0;
+        let (r1, r2) = (rich(&c, h), rich(&c, h / 2.0));
+        let scale = (r.mag + exact.abs()).max(1.0);
+        prop_assume!((r1 - r2).abs() <= 1e-4 * scale);
+        let fd = r2;
+        let tol = 1e-8 * scale + (r1 - r2).abs();
         prop_assert!((exact - fd).abs() <= tol, "d/dx{k} {} = {exact}, fd {fd}", c.a.display(e));
     }
 

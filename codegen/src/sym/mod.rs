@@ -364,8 +364,17 @@ impl Arena {
     /// a `sin(u)^2` factor, so the caller's re-addition terminates. Only looks nodes up (never
     /// creates the partner), so sums without the pair cost a few hash look-ups.
     fn pythagoras(&mut self, coeffs: &[(ExprId, f64)], constant: f64) -> Option<Vec<ExprId>> {
-        let index: HashMap<ExprId, usize> = coeffs.iter().enumerate().map(|(i, &(r, _))| (r, i)).collect();
         let two = *self.memo.get(&Node::Num(2.0f64.to_bits()))?;
+        // Cheap pre-check (sums are built constantly): is there a sin(u)^2 factor at all?
+        let is_sin2 = |f: ExprId| matches!(*self.node(f), Node::Pow(b, k) if k == two && matches!(self.node(b), Node::Func(Func::Sin, _)));
+        let has_sin2 = coeffs.iter().any(|&(rest, _)| match self.node(rest) {
+            Node::Mul(fs) => fs.iter().any(|&f| is_sin2(f)),
+            _ => is_sin2(rest),
+        });
+        if !has_sin2 || coeffs.len() < 2 {
+            return None;
+        }
+        let index: HashMap<ExprId, usize> = coeffs.iter().enumerate().map(|(i, &(r, _))| (r, i)).collect();
         for (i, &(rest, c)) in coeffs.iter().enumerate() {
             if c == 0.0 {
                 continue;
