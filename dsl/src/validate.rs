@@ -318,9 +318,8 @@ impl Validator<'_, '_> {
                 ast::Item::Mirror(pairs, _) => {
                     for p in pairs {
                         if let (Some(a), Some(b)) = (self.mirror_coord(&p.a), self.mirror_coord(&p.b)) {
-                            if a == b {
-                                self.error(p.span, "a mirror pair needs two different coordinates");
-                            }
+                            // `a <-> -a` is allowed: a coordinate that changes sign under the mirror.
+
                             mirror.push(ir::MirrorPair { a, b, sign: if p.negated { -1 } else { 1 } });
                         }
                     }
