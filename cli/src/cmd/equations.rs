@@ -2,6 +2,8 @@
 //! split by force kind (inertia, centrifugal and gyroscopic, potential, dissipative, contact),
 //! `E_i = Σ parts = 0`; then the Routh function's parts R2, R1, R0.
 
+use rail_codegen::sym::{VarId, latex_symbol};
+
 use crate::common::{self, Failure};
 
 #[derive(Debug, clap::Args)]
@@ -18,7 +20,19 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let model = &loaded.model;
     let d = super::linear::derive(model)?;
     let a = &d.eom.arena;
-    let show = |e| if args.latex { a.latex_default(e) } else { a.display(e) };
+    // LaTeX symbols: velocities and accelerations as \dot{q}, \ddot{q} of the coordinate's symbol.
+    let sy = &d.eom.symbols;
+    let symbol = |v: VarId| {
+        let base = |i: usize| latex_symbol(&model.coords[i].name);
+        if let Some(i) = sy.qd.iter().position(|&x| x == v) {
+            format!("\\dot{{{}}}", base(i))
+        } else if let Some(i) = sy.qdd.iter().position(|&x| x == v) {
+            format!("\\ddot{{{}}}", base(i))
+        } else {
+            latex_symbol(a.var_name(v))
+        }
+    };
+    let show = |e| if args.latex { a.latex(e, symbol) } else { a.display(e) };
     let kinds = [
         "inertia",
         "centrifugal, gyroscopic (Routh function)",
@@ -36,7 +50,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         let t = &d.terms[i];
         let parts = [t.inertia, t.kinetic, t.potential, t.dissipative, t.contact];
         if args.latex {
-            let sym = rail_codegen::sym::print::latex_symbol(&coord.name);
+            let sym = latex_symbol(&coord.name);
             println!("&\\text{{equation of }} {sym}: \\\\");
         } else {
             println!("\nequation of {}:", coord.name);
@@ -53,6 +67,34 @@ pub fn run(args: Args) -> Result<(), Failure> {
         }
         if args.latex {
             println!("&\\quad = 0 \\\\");
+        }
+    }
+    // The linear equations about the undisturbed motion, Σ_j (M_ij q̈_j + B_ij q̇_j + C_ij q_j).
+    let mut arena = d.eom.arena.clone();
+    let n = d.eom.n();
+    let lin = &d.eom.linear;
+    let linear: Vec<_> = (0..n)
+        .map(|i| {
+            let mut terms = Vec::new();
+            for j in 0..n {
+                for (mat, var) in [(&lin.m, sy.qdd[j]), (&lin.b, sy.qd[j]), (&lin.c, sy.q[j])] {
+                    let v = arena.var_expr(var);
+                    terms.push(arena.mul2(mat[i * n + j], v));
+                }
+            }
+            arena.add(&terms)
+        })
+        .collect();
+    if args.latex {
+        println!("&\\text{{linear, about the undisturbed motion:}} \\\\");
+    } else {
+        println!("\nlinear equations about the undisturbed motion (q = 0):");
+    }
+    for (coord, &e) in model.coords.iter().zip(&linear) {
+        if args.latex {
+            println!("&{} = 0 \\\\", arena.latex(e, symbol));
+        } else {
+            println!("  {}: {} = 0", coord.name, arena.display(e));
         }
     }
     let en = &d.eom.energies;
