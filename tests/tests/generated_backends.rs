@@ -1,0 +1,121 @@
+//! Generated code (the models crate, compiled by build.rs) against the interpreted tape
+//! (`rail_codegen::tape_model`), for every model in `models/`: mass matrix, forcing, linear
+//! matrices and their parameter derivatives at random states and parameter sets.
+//!
+//! Both backends read one schedule (the same operations in the same order, STYLE.md "The
+//! expression graph"), and Rust neither reassociates nor contracts floating-point operations,
+//! so they should agree to the last bit; the tolerance 1e-12 relative to the largest entry of
+//! each output leaves room only for a libm call compiled differently (sin, cos, powi), never
+//! for a wrong term, whose size is that of the entries themselves.
+
+use rail_runtime::{Linear, Model, SecondOrder};
+use rail_tests::model_files;
+
+/// Samples per model (issue 4: at least 100).
+const SAMPLES: usize = 100;
+/// Relative agreement, see the module comment.
+const TOL: f64 = 1e-12;
+
+/// SplitMix64: a small deterministic generator, so a failure reproduces.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+    /// Uniform in [-1, 1).
+    fn sym(&mut self) -> f64 {
+        2.0 * self.next() - 1.0
+    }
+}
+
+fn assert_close(what: &str, model: &str, sample: usize, a: &[f64], b: &[f64]) {
+    assert_eq!(a.len(), b.len());
+    let scale = a.iter().chain(b).fold(0.0_f64, |s, x| s.max(x.abs()));
+    for (i, (x, y)) in a.iter().zip(b).enumerate() {
+        assert!(x.is_finite() && y.is_finite(), "{model} sample {sample}: {what}[{i}] not finite: {x} vs {y}");
+        assert!(
+            (x - y).abs() <= TOL * scale,
+            "{model} sample {sample}: {what}[{i}] generated {x:e} vs tape {y:e} (scale {scale:e})"
+        );
+    }
+}
+
+#[test]
+fn generated_and_tape_agree_on_every_model() {
+    let files = model_files();
+    assert!(files.len() >= 3, "expected the bundled models, found {files:?}");
+    for path in files {
+        let loaded = rail_dsl::load(&path).unwrap_or_else(|r| panic!("{}", r.render()));
+        let name = loaded.model.name.clone();
+        let mut tape = rail_codegen::tape_model(&loaded.model).unwrap_or_else(|d| panic!("{name}: tape: {d:?}"));
+        let mut generated = rail_models::builtin(&name).unwrap_or_else(|| panic!("{name} is not in rail-models"));
+        let n = generated.n_coords();
+        let np = generated.n_params();
+        assert_eq!((tape.n_coords(), tape.n_params()), (n, np), "{name}");
+        let defaults: Vec<f64> = (0..np).map(|i| generated.param(i)).collect();
+        for i in 0..np {
+            assert_eq!(generated.param_name(i), tape.param_name(i), "{name}");
+            assert_eq!(
+                generated.param(i).to_bits(),
+                tape.param(i).to_bits(),
+                "{name}: default of {}",
+                tape.param_name(i)
+            );
+        }
+        let mut rng = Rng(0x5EED ^ name.len() as u64);
+        let (mut m1, mut m2) = (vec![0.0; n * n], vec![0.0; n * n]);
+        let (mut h1, mut h2) = (vec![0.0; n], vec![0.0; n]);
+        let mut l1 = [vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]];
+        let mut l2 = l1.clone();
+        for sample in 0..SAMPLES {
+            // Parameters within ±20 % of their defaults (signs kept, so masses stay positive);
+            // coordinates up to 10 mm / 10 mrad and rates up to 0.1 m/s, rad/s: the range of
+            // hunting motion, where every nonlinear term is active but nothing degenerates.
+            for (i, &p) in defaults.iter().enumerate() {
+                let v = p * (1.0 + 0.2 * rng.sym());
+                generated.set_param(i, v);
+                tape.set_param(i, v);
+            }
+            let q: Vec<f64> = (0..n).map(|_| 0.01 * rng.sym()).collect();
+            let qd: Vec<f64> = (0..n).map(|_| 0.1 * rng.sym()).collect();
+            let t = rng.next();
+            generated.mass_into(t, &q, &mut m1);
+            tape.mass_into(t, &q, &mut m2);
+            assert_close("M(q)", &name, sample, &m1, &m2);
+            generated.forcing_into(t, &q, &qd, &mut h1);
+            tape.forcing_into(t, &q, &qd, &mut h2);
+            assert_close("h(q, qd, t)", &name, sample, &h1, &h2);
+            {
+                let [a, b, c] = &mut l1;
+                generated.linear_into(a, b, c);
+                let [a, b, c] = &mut l2;
+                tape.linear_into(a, b, c);
+            }
+            for (k, what) in ["M", "B", "C"].iter().enumerate() {
+                assert_close(what, &name, sample, &l1[k], &l2[k]);
+            }
+            // Not vacuous: the mass matrix has a positive diagonal (kinetic energy is positive
+            // definite), so both backends computed something.
+            assert!((0..n).all(|i| l1[0][i * n + i] > 0.0), "{name}: M has a non-positive diagonal");
+            // Every parameter derivative on the first samples, one rotating parameter after
+            // (the car has dozens of parameters; all of them on 100 samples is slow in debug).
+            let ps: Vec<usize> = if sample < 3 { (0..np).collect() } else { vec![sample % np] };
+            for p in ps {
+                {
+                    let [a, b, c] = &mut l1;
+                    generated.linear_param_derivative_into(p, a, b, c);
+                    let [a, b, c] = &mut l2;
+                    tape.linear_param_derivative_into(p, a, b, c);
+                }
+                for (k, what) in ["dM/dp", "dB/dp", "dC/dp"].iter().enumerate() {
+                    assert_close(&format!("{what} ({})", tape.param_name(p)), &name, sample, &l1[k], &l2[k]);
+                }
+            }
+        }
+    }
+}
