@@ -40,6 +40,8 @@ pub struct ModelHeader {
     pub span: Span,
 }
 
+// Items differ in size; the AST is short-lived and small, boxing would only add noise.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub enum Item {
     Include(StrLit, Span),

@@ -68,10 +68,19 @@ impl Diagnostic {
 /// The texts diagnostics point into: `(path, text)` by file index.
 pub type SourceMap = [(String, String)];
 
+/// The largest char boundary at or below `i` (clamped to the text).
+pub fn floor_boundary(text: &str, i: usize) -> usize {
+    let mut i = i.min(text.len());
+    while !text.is_char_boundary(i) {
+        i -= 1;
+    }
+    i
+}
+
 /// 1-based line and column (in characters) of a byte offset.
 pub fn line_col(text: &str, offset: usize) -> (usize, usize) {
     let offset = offset.min(text.len());
-    let before = &text[..text.floor_char_boundary(offset)];
+    let before = &text[..floor_boundary(text, offset)];
     let line = before.matches('\n').count() + 1;
     let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
     (line, col)
@@ -107,8 +116,11 @@ pub fn render(diags: &[Diagnostic], sources: &SourceMap, color: bool) -> String 
 
 /// A span clamped into its text, on character boundaries, never backwards.
 fn clamp(span: Span, text: &str) -> std::ops::Range<usize> {
-    let start = text.floor_char_boundary((span.start as usize).min(text.len()));
-    let end = text.ceil_char_boundary((span.end as usize).clamp(start, text.len()));
+    let start = floor_boundary(text, span.start as usize);
+    let mut end = (span.end as usize).clamp(start, text.len());
+    while !text.is_char_boundary(end) {
+        end += 1;
+    }
     start..end
 }
 

@@ -59,6 +59,8 @@ pub struct Dim {
     pub time: i8,
 }
 
+// `mul`/`div` combine dimensions by value; `std::ops` traits would suggest numeric products.
+#[allow(clippy::should_implement_trait)]
 impl Dim {
     pub const NONE: Dim = Dim::new(0, 0, 0);
     pub const MASS: Dim = Dim::new(1, 0, 0);

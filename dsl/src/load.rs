@@ -138,7 +138,7 @@ fn load_text(label: String, text: String, read: &ReadFn<'_>) -> Result<Loaded, R
 
 impl Loader<'_> {
     fn reject(mut self) -> Rejected {
-        self.diags.sort_by(|a, b| (a.severity, a.span).cmp(&(b.severity, b.span)));
+        self.diags.sort_by_key(|d| (d.severity, d.span));
         Rejected { diagnostics: self.diags, sources: self.sources }
     }
 

@@ -212,8 +212,8 @@ fn syntax_error(file: u32, text: &str, e: &pest::error::Error<Rule>) -> Diagnost
         }
         for cs in att.call_stacks() {
             // A failed literal is listed above; its parent rule would only repeat it.
-            if let Some(&r) = cs.deepest.get_rule() {
-                if !matches!(
+            if let Some(&r) = cs.deepest.get_rule()
+                && !matches!(
                     r,
                     Rule::WHITESPACE
                         | Rule::COMMENT
@@ -222,17 +222,17 @@ fn syntax_error(file: u32, text: &str, e: &pest::error::Error<Rule>) -> Diagnost
                         | Rule::unit_op
                         | Rule::neg
                         | Rule::EOI
-                ) {
-                    push(&mut wanted, rule_name(r).to_string());
-                }
+                )
+            {
+                push(&mut wanted, rule_name(r).to_string());
             }
         }
     }
-    if let ErrorVariant::ParsingError { positives, .. } = &e.variant {
-        if wanted.is_empty() {
-            for r in positives {
-                push(&mut wanted, rule_name(*r).to_string());
-            }
+    if let ErrorVariant::ParsingError { positives, .. } = &e.variant
+        && wanted.is_empty()
+    {
+        for r in positives {
+            push(&mut wanted, rule_name(*r).to_string());
         }
     }
     // A literal already spelled out by a rule's name (`rotx` in "a rotation (rotx, ...)") is
@@ -271,7 +271,7 @@ fn syntax_error(file: u32, text: &str, e: &pest::error::Error<Rule>) -> Diagnost
         InputLocation::Span((a, _)) => a,
     };
     let mut pos = pos.min(text.len());
-    if pest_pos < pos && text[text.floor_char_boundary(pos)..].starts_with(char::is_whitespace) {
+    if pest_pos < pos && text[crate::diag::floor_boundary(text, pos)..].starts_with(char::is_whitespace) {
         pos = pest_pos;
     }
     let found = found_token(text, pos);
@@ -296,7 +296,7 @@ fn syntax_error(file: u32, text: &str, e: &pest::error::Error<Rule>) -> Diagnost
 
 /// The token at `pos` for "found ..." (a word, a number, or one character).
 fn found_token(text: &str, pos: usize) -> &str {
-    let pos = text.floor_char_boundary(pos);
+    let pos = crate::diag::floor_boundary(text, pos);
     let rest = &text[pos..];
     let mut chars = rest.char_indices();
     let Some((_, c)) = chars.next() else {

@@ -127,7 +127,7 @@ pub fn validate(
     };
     let model = v.model(header, items, sources);
     let mut diags = v.diags;
-    diags.sort_by(|a, b| (a.severity, a.span).cmp(&(b.severity, b.span)));
+    diags.sort_by_key(|d| (d.severity, d.span));
     if diags.iter().any(Diagnostic::is_error) { (None, diags) } else { (model, diags) }
 }
 
@@ -207,16 +207,16 @@ impl Validator<'_, '_> {
         for (order, item) in items.iter().enumerate() {
             match item {
                 ast::Item::Param(p) => {
-                    if let Some(id) = self.param(p, order) {
-                        if p.is_speed {
-                            match speed {
-                                Some((_, first)) => {
-                                    let d = Diagnostic::error(p.name.span, "a model has at most one `speed`")
-                                        .with_label(first, "first declared here");
-                                    self.diags.push(d);
-                                }
-                                None => speed = Some((id, p.name.span)),
+                    if let Some(id) = self.param(p, order)
+                        && p.is_speed
+                    {
+                        match speed {
+                            Some((_, first)) => {
+                                let d = Diagnostic::error(p.name.span, "a model has at most one `speed`")
+                                    .with_label(first, "first declared here");
+                                self.diags.push(d);
                             }
+                            None => speed = Some((id, p.name.span)),
                         }
                     }
                 }
@@ -427,49 +427,49 @@ impl Validator<'_, '_> {
             return None;
         }
         let mut ir_bounds = None;
-        if let (Some((lo, hi)), Some((lo_ast, hi_ast))) = (bounds, &p.bounds) {
-            if let (Some((lo, lo_d)), Some((hi, hi_d))) = (lo, hi) {
-                let mut ok = true;
-                for (d, e) in [(lo_d, lo_ast), (hi_d, hi_ast)] {
-                    if let Some(d) = d {
-                        if d != dim {
-                            self.error(
-                                e.span,
-                                format!("bound of `{}` must be {}, found {}", p.name.name, describe(dim), describe(d)),
-                            );
-                            ok = false;
-                        }
-                    }
-                }
-                let (lo, hi) = (lo.eval_params(&values), hi.eval_params(&values));
-                if ok && !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        if let (Some((lo, hi)), Some((lo_ast, hi_ast))) = (bounds, &p.bounds)
+            && let (Some((lo, lo_d)), Some((hi, hi_d))) = (lo, hi)
+        {
+            let mut ok = true;
+            for (d, e) in [(lo_d, lo_ast), (hi_d, hi_ast)] {
+                if let Some(d) = d
+                    && d != dim
+                {
                     self.error(
-                        lo_ast.span.to(hi_ast.span),
-                        format!(
-                            "bounds of `{}` must satisfy LO < HI, found {} .. {}",
-                            p.name.name,
-                            show(lo, dim),
-                            show(hi, dim)
-                        ),
+                        e.span,
+                        format!("bound of `{}` must be {}, found {}", p.name.name, describe(dim), describe(d)),
                     );
                     ok = false;
                 }
-                if ok && !(lo <= v && v <= hi) {
-                    self.error(
-                        p.value.span,
-                        format!(
-                            "the default of `{}` ({}) lies outside its bounds {} .. {}",
-                            p.name.name,
-                            show(v, dim),
-                            show(lo, dim),
-                            show(hi, dim)
-                        ),
-                    );
-                    ok = false;
-                }
-                if ok {
-                    ir_bounds = Some((lo, hi));
-                }
+            }
+            let (lo, hi) = (lo.eval_params(&values), hi.eval_params(&values));
+            if ok && !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                self.error(
+                    lo_ast.span.to(hi_ast.span),
+                    format!(
+                        "bounds of `{}` must satisfy LO < HI, found {} .. {}",
+                        p.name.name,
+                        show(lo, dim),
+                        show(hi, dim)
+                    ),
+                );
+                ok = false;
+            }
+            if ok && !(lo <= v && v <= hi) {
+                self.error(
+                    p.value.span,
+                    format!(
+                        "the default of `{}` ({}) lies outside its bounds {} .. {}",
+                        p.name.name,
+                        show(v, dim),
+                        show(lo, dim),
+                        show(hi, dim)
+                    ),
+                );
+                ok = false;
+            }
+            if ok {
+                ir_bounds = Some((lo, hi));
             }
         }
         if !self.owns(&p.name) {
@@ -751,18 +751,14 @@ impl Validator<'_, '_> {
                         }
                     },
                     _ => {
-                        if let Some(d) = d {
-                            if !d.is_none() {
-                                self.error(
-                                    a.span,
-                                    format!(
-                                        "the argument of `{}` must be dimensionless, found {}",
-                                        f.name,
-                                        describe(d)
-                                    ),
-                                );
-                                return None;
-                            }
+                        if let Some(d) = d
+                            && !d.is_none()
+                        {
+                            self.error(
+                                a.span,
+                                format!("the argument of `{}` must be dimensionless, found {}", f.name, describe(d)),
+                            );
+                            return None;
                         }
                         Some(Dim::NONE)
                     }
@@ -813,14 +809,11 @@ impl Validator<'_, '_> {
                             self.error(b.span, "an exponent must be a constant number");
                             return None;
                         }
-                        if let Some(rd) = rd {
-                            if !rd.is_none() {
-                                self.error(
-                                    b.span,
-                                    format!("an exponent must be dimensionless, found {}", describe(rd)),
-                                );
-                                return None;
-                            }
+                        if let Some(rd) = rd
+                            && !rd.is_none()
+                        {
+                            self.error(b.span, format!("an exponent must be dimensionless, found {}", describe(rd)));
+                            return None;
                         }
                         let k = br.eval_params(&[]);
                         let d = match ld {
@@ -850,11 +843,11 @@ impl Validator<'_, '_> {
     /// An expression of dimension `want` (a bare 0 fits), anything in scope.
     fn expect(&mut self, e: &ast::Expr, want: Dim, what: &str) -> Option<Expr> {
         let (x, d) = self.expr(e, Scope::Any)?;
-        if let Some(d) = d {
-            if d != want {
-                self.error(e.span, format!("{what} must be {}, found {}", describe(want), describe(d)));
-                return None;
-            }
+        if let Some(d) = d
+            && d != want
+        {
+            self.error(e.span, format!("{what} must be {}, found {}", describe(want), describe(d)));
+            return None;
         }
         Some(x)
     }
@@ -1190,12 +1183,13 @@ impl Validator<'_, '_> {
             }
         };
         let (a, b) = (a?, b?);
-        if a.frame == b.frame && a.frame != ir::FrameRef::Track {
-            if let (ir::FrameRef::Body { body, .. }, ir::FrameRef::Body { .. }) = (&a.frame, &b.frame) {
-                let name = self.bodies[body.index()].name.clone();
-                self.error(e.b.span, format!("`{}` connects body `{name}` to itself", e.name.name));
-                return None;
-            }
+        if a.frame == b.frame
+            && a.frame != ir::FrameRef::Track
+            && let (ir::FrameRef::Body { body, .. }, ir::FrameRef::Body { .. }) = (&a.frame, &b.frame)
+        {
+            let name = self.bodies[body.index()].name.clone();
+            self.error(e.b.span, format!("`{}` connects body `{name}` to itself", e.name.name));
+            return None;
         }
         if a.frame == ir::FrameRef::Track && b.frame == ir::FrameRef::Track {
             self.error(e.b.span, format!("`{}` connects the track to itself", e.name.name));
@@ -1290,18 +1284,14 @@ impl Validator<'_, '_> {
                 ok = false;
             }
         }
-        if let (Some((law, span)), None) = (creep_entry, &load) {
-            if law.name != "linear"
-                && law.name != "dry_friction"
-                && CREEP_LAWS.contains(&law.name.as_str())
-                && !seen.contains_key("load")
-            {
-                self.error(
-                    span,
-                    format!("creep law `{}` needs the normal load: add `load 60 kN` (per wheel)", law.name),
-                );
-                ok = false;
-            }
+        if let (Some((law, span)), None) = (creep_entry, &load)
+            && law.name != "linear"
+            && law.name != "dry_friction"
+            && CREEP_LAWS.contains(&law.name.as_str())
+            && !seen.contains_key("load")
+        {
+            self.error(span, format!("creep law `{}` needs the normal load: add `load 60 kN` (per wheel)", law.name));
+            ok = false;
         }
         if !ok {
             return None;
