@@ -75,13 +75,12 @@ pub fn equations(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces) -> Equa
     let p: Vec<ExprId> = qd.iter().map(|&v| ctx.a.diff(r, v)).collect();
     let fr: Vec<ExprId> = q.iter().map(|&v| ctx.a.diff(r, v)).collect();
     let fp: Vec<ExprId> = q.iter().map(|&v| ctx.a.diff(red.potential, v)).collect();
-    let dis: Vec<ExprId> = qd
-        .iter()
-        .map(|&v| {
-            let d = ctx.a.diff(red.dissipation, v);
-            ctx.a.subs(d, &cyc)
-        })
-        .collect();
+    let dis_held: Vec<ExprId> = qd.iter().map(|&v| ctx.a.diff(red.dissipation, v)).collect();
+    let dis = if cyc.keys().any(|&v| ctx.a.depends_on(red.dissipation, v)) {
+        ctx.a.subs_all(&dis_held, &cyc)
+    } else {
+        dis_held
+    };
     let qc_lin = &contacts.generalized;
     let qc_nl = ctx.a.subs_all(qc_lin, &signals);
 
@@ -90,6 +89,8 @@ pub fn equations(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces) -> Equa
     let mut terms = Vec::with_capacity(n);
     let mut dp_dq: Vec<Vec<ExprId>> = Vec::with_capacity(n);
     let mut dp_dt = Vec::with_capacity(n);
+    // E_i − Σ_j M_ij q̈_j with the inputs' placeholders y_t kept (for the linear matrices).
+    let mut rest_lin = Vec::with_capacity(n);
     for i in 0..n {
         let row: Vec<ExprId> = qd.iter().map(|&v| ctx.a.diff(p[i], v)).collect();
         let mut inertia = Vec::new();
@@ -113,6 +114,8 @@ pub fn equations(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces) -> Equa
         let kinetic = ctx.a.add(&kinetic);
         let contact = ctx.a.neg(qc_nl[i]);
         let e_rest = ctx.a.add(&[kinetic, fp[i], dis[i], contact]);
+        let contact_lin = ctx.a.neg(qc_lin[i]);
+        rest_lin.push(ctx.a.add(&[kinetic, fp[i], dis[i], contact_lin]));
         forcing.push(ctx.a.neg(e_rest));
         terms.push(EquationTerms { inertia, kinetic, potential: fp[i], dissipative: dis[i], contact });
         dp_dq.push(dq);
@@ -120,33 +123,17 @@ pub fn equations(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces) -> Equa
     }
 
     // ---- linear matrices ----
-    let mut b_raw = Vec::with_capacity(n * n);
-    let mut c_raw = Vec::with_capacity(n * n);
-    let mut residual = Vec::with_capacity(n);
-    for i in 0..n {
-        for j in 0..n {
-            let mut bt = vec![dp_dq[i][j]];
-            let d = ctx.a.diff(fr[i], qd[j]);
-            bt.push(ctx.a.neg(d));
-            bt.push(ctx.a.diff(dis[i], qd[j]));
-            let dq = ctx.a.diff(qc_lin[i], qd[j]);
-            bt.push(ctx.a.neg(dq));
-            bt.push(ctx.a.diff(dp_dt[i], qd[j]));
-            b_raw.push(ctx.a.add(&bt));
-
-            let d = ctx.a.diff(fr[i], q[j]);
-            let mut ct = vec![ctx.a.neg(d)];
-            ct.push(ctx.a.diff(fp[i], q[j]));
-            ct.push(ctx.a.diff(dis[i], q[j]));
-            let dq = ctx.a.diff(qc_lin[i], q[j]);
-            ct.push(ctx.a.neg(dq));
-            ct.push(ctx.a.diff(dp_dt[i], q[j]));
-            c_raw.push(ctx.a.add(&ct));
-        }
-        let nf = ctx.a.neg(fr[i]);
-        let nq = ctx.a.neg(qc_lin[i]);
-        residual.push(ctx.a.add(&[dp_dt[i], nf, fp[i], dis[i], nq]));
-    }
+    // First-order expansion of each row in (q, q̇, t, y_t) by jets, then its coefficients: one
+    // pass over each row's graph instead of 2n derivatives of it. Where the expansion does not
+    // exist at the point (a model dividing by a coordinate), differentiate the parts instead.
+    let mut state: Vec<VarId> = q.iter().chain(&qd).copied().collect();
+    state.push(time);
+    state.extend(contacts.details.iter().map(|d| d.track_offset));
+    let expanded: Option<Vec<ExprId>> = rest_lin.iter().map(|&e| ctx.a.taylor(e, &state, 1).ok()).collect();
+    let (b_raw, c_raw, residual) = match expanded {
+        Some(rows) => linear_from_expansion(ctx, &rows, &q, &qd),
+        None => linear_from_parts(ctx, &fr, &fp, &dis, qc_lin, &dp_dq, &dp_dt),
+    };
     let mut at_zero: Vec<VarId> = q.iter().chain(&qd).chain(&qdd).copied().collect();
     at_zero.push(time);
     at_zero.extend(contacts.details.iter().map(|d| d.track_offset));
@@ -188,8 +175,76 @@ pub fn equations(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces) -> Equa
     let params = ctx.v.params.clone();
     let dparam = params
         .iter()
-        .map(|&pv| [&m0, &b0, &c0].map(|mat| mat.iter().map(|&e| ctx.a.diff(e, pv)).collect::<Vec<_>>()))
+        .map(|&pv| {
+            [&m0, &b0, &c0].map(|mat| {
+                mat.iter().map(|&e| if ctx.a.is_zero(e) { e } else { ctx.a.diff(e, pv) }).collect::<Vec<_>>()
+            })
+        })
         .collect();
 
     Equations { mass, forcing, terms, linear: Linearized { m: m0, b: b0, c: c0, dparam }, warnings }
+}
+
+/// `(B, C, residual)` before evaluation at the undisturbed motion, from the first-order
+/// expansions of the rows: `B_ij = ∂row_i/∂q̇_j`, `C_ij = ∂row_i/∂q_j` (coefficients of a
+/// polynomial of degree 1), the residual its constant term.
+fn linear_from_expansion(
+    ctx: &mut Ctx,
+    rows: &[ExprId],
+    q: &[VarId],
+    qd: &[VarId],
+) -> (Vec<ExprId>, Vec<ExprId>, Vec<ExprId>) {
+    let n = rows.len();
+    let mut b_raw = Vec::with_capacity(n * n);
+    let mut c_raw = Vec::with_capacity(n * n);
+    for &row in rows {
+        for j in 0..n {
+            b_raw.push(ctx.a.diff(row, qd[j]));
+            c_raw.push(ctx.a.diff(row, q[j]));
+        }
+    }
+    (b_raw, c_raw, rows.to_vec())
+}
+
+/// `(B, C, residual)` before evaluation, from derivatives of the parts of E (module doc).
+fn linear_from_parts(
+    ctx: &mut Ctx,
+    fr: &[ExprId],
+    fp: &[ExprId],
+    dis: &[ExprId],
+    qc_lin: &[ExprId],
+    dp_dq: &[Vec<ExprId>],
+    dp_dt: &[ExprId],
+) -> (Vec<ExprId>, Vec<ExprId>, Vec<ExprId>) {
+    let n = fr.len();
+    let q = ctx.v.q.clone();
+    let qd = ctx.v.qd.clone();
+    let mut b_raw = Vec::with_capacity(n * n);
+    let mut c_raw = Vec::with_capacity(n * n);
+    let mut residual = Vec::with_capacity(n);
+    for i in 0..n {
+        for j in 0..n {
+            let mut bt = vec![dp_dq[i][j]];
+            let d = ctx.a.diff(fr[i], qd[j]);
+            bt.push(ctx.a.neg(d));
+            bt.push(ctx.a.diff(dis[i], qd[j]));
+            let dq = ctx.a.diff(qc_lin[i], qd[j]);
+            bt.push(ctx.a.neg(dq));
+            bt.push(ctx.a.diff(dp_dt[i], qd[j]));
+            b_raw.push(ctx.a.add(&bt));
+
+            let d = ctx.a.diff(fr[i], q[j]);
+            let mut ct = vec![ctx.a.neg(d)];
+            ct.push(ctx.a.diff(fp[i], q[j]));
+            ct.push(ctx.a.diff(dis[i], q[j]));
+            let dq = ctx.a.diff(qc_lin[i], q[j]);
+            ct.push(ctx.a.neg(dq));
+            ct.push(ctx.a.diff(dp_dt[i], q[j]));
+            c_raw.push(ctx.a.add(&ct));
+        }
+        let nf = ctx.a.neg(fr[i]);
+        let nq = ctx.a.neg(qc_lin[i]);
+        residual.push(ctx.a.add(&[dp_dt[i], nf, fp[i], dis[i], nq]));
+    }
+    (b_raw, c_raw, residual)
 }
