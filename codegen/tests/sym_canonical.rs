@@ -328,6 +328,10 @@ fn latex_symbols() {
     assert_eq!(latex_symbol("m_car"), "m_{\\mathrm{car}}");
     assert_eq!(latex_symbol("mass"), "\\mathrm{mass}");
     assert_eq!(latex_symbol("V"), "V");
+    assert_eq!(latex_symbol("ky2"), "k_{y2}");
+    assert_eq!(latex_symbol("beta1"), "\\beta_{1}");
+    assert_eq!(latex_symbol("mass2"), "\\mathrm{mass}_{2}");
+    assert_eq!(latex_symbol("r0_d"), "\\dot{r}_{0}");
 }
 
 // ---- expansion ----

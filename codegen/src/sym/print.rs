@@ -389,8 +389,8 @@ fn latex_sub(s: &str) -> String {
 ///   `psi_dd -> \ddot{\psi}`;
 /// - Greek names become letters: `gamma -> \gamma`;
 /// - the part after the first `_` is a subscript, as are trailing digits and, for names of two
-///   or three characters, everything after the first letter: `k_y -> k_{y}`, `r0 -> r_{0}`,
-///   `ky -> k_{y}`, `m_car -> m_{\mathrm{car}}`;
+///   or three letters, everything after the first letter: `k_y -> k_{y}`, `r0 -> r_{0}`,
+///   `ky -> k_{y}`, `ky2 -> k_{y2}`, `beta1 -> \beta_{1}`, `m_car -> m_{\mathrm{car}}`;
 /// - other longer names are upright: `mass -> \mathrm{mass}`.
 pub fn latex_symbol(name: &str) -> String {
     let (base, accent) = if let Some(b) = name.strip_suffix("_dd") {
@@ -404,15 +404,19 @@ pub fn latex_symbol(name: &str) -> String {
         Some((m, s)) => (m, Some(s)),
         None => (base, None),
     };
-    let (main, tail): (String, Option<String>) = if greek(main).is_some() || main.is_empty() {
+    let (main, tail): (String, Option<String>) = if greek(main).is_some() || main.chars().count() <= 1 {
         (main.to_string(), None)
     } else {
         let digits_at = main.trim_end_matches(|c: char| c.is_ascii_digit()).len();
-        if digits_at < main.len() && digits_at > 0 {
-            (main[..digits_at].to_string(), Some(main[digits_at..].to_string()))
-        } else if (2..=3).contains(&main.chars().count()) && main.chars().all(|c| c.is_ascii_alphanumeric()) {
-            let first = main.chars().next().map(|c| c.len_utf8()).unwrap_or(0);
-            (main[..first].to_string(), Some(main[first..].to_string()))
+        let (letters, digits) = main.split_at(digits_at);
+        let short = (2..=3).contains(&letters.chars().count()) && letters.chars().all(|c| c.is_ascii_alphabetic());
+        if short && greek(letters).is_none() {
+            // ky2 -> k_{y2}
+            let first = letters.chars().next().map_or(0, |c| c.len_utf8());
+            (letters[..first].to_string(), Some(format!("{}{digits}", &letters[first..])))
+        } else if !letters.is_empty() && !digits.is_empty() {
+            // r0 -> r_{0}, beta1 -> \beta_{1}, mass2 -> \mathrm{mass}_{2}
+            (letters.to_string(), Some(digits.to_string()))
         } else {
             (main.to_string(), None)
         }
