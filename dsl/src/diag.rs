@@ -137,6 +137,14 @@ fn render_one(d: &Diagnostic, sources: &SourceMap, color: bool) -> String {
         }
         return s;
     };
+    if text.is_empty() {
+        // Nothing to quote (an unreadable file): the header and the hint suffice.
+        let mut s = format!("{word}: {}\n  --> {path}\n", d.message);
+        if let Some(h) = &d.help {
+            s.push_str(&format!("  = help: {h}\n"));
+        }
+        return s;
+    }
     let (line, col) = line_col(text, d.span.start as usize);
     let config = Config::default()
         .with_color(color)
