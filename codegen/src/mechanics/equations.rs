@@ -6,11 +6,16 @@
 //!   `d/dt P_i = Σ_j ∂P_i/∂q̇_j q̈_j + Σ_j ∂P_i/∂q_j q̇_j + ∂P_i/∂t`;
 //! - `M_ij = ∂P_i/∂q̇_j = ∂E_i/∂q̈_j` and `h_i = −E_i|_{q̈=0}` (M is never inverted);
 //! - the linear matrices at q = q̇ = q̈ = 0, t = 0, inputs zero:
-//!   `M_ij = ∂E_i/∂q̈_j`, `B_ij = ∂E_i/∂q̇_j`, `C_ij = ∂E_i/∂q_j`, computed from the parts of E
-//!   (so the full nonlinear E is never differentiated):
+//!   `M_ij = ∂E_i/∂q̈_j`, `B_ij = ∂E_i/∂q̇_j`, `C_ij = ∂E_i/∂q_j`. They are read off the
+//!   first-order expansion of `E_i − Σ_j M_ij q̈_j` in (q, q̇, t, y_t) about 0 by jet arithmetic
+//!   ([`crate::sym::Arena::taylor`]: one pass over the row's graph, no 2n derivatives of the
+//!   full nonlinear row); only if that expansion does not exist at the point are they built
+//!   from derivatives of the parts,
 //!   `B_ij = ∂P_i/∂q_j − ∂²R/∂q_i∂q̇_j + ∂(∂Φ/∂q̇_i)/∂q̇_j − ∂Q_i/∂q̇_j (+ ∂²P_i/∂t∂q̇_j)`,
 //!   `C_ij = −∂²R/∂q_i∂q_j + ∂²Π/∂q_i∂q_j + ∂(∂Φ/∂q̇_i)/∂q_j − ∂Q_i/∂q_j (+ ∂²P_i/∂t∂q_j)`
-//!   (terms of second order in the deviations vanish at the undisturbed motion);
+//!   (terms of second order in the deviations vanish at the undisturbed motion). At a kink
+//!   exactly at the undisturbed place (a table breakpoint at 0) `sign(0) = 0` applies, i.e.
+//!   the mean of the two one-sided slopes for `|x|`-built tables;
 //! - `∂M/∂p, ∂B/∂p, ∂C/∂p` for every parameter, by differentiating the entries.
 //!
 //! Φ's derivative is taken with the cyclic velocities held, then the cyclic velocities of the
@@ -52,6 +57,12 @@ pub struct Equations {
 }
 
 pub fn equations(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces) -> Equations {
+    equations_by(ctx, red, contacts, true)
+}
+
+/// [`equations`], with the linear matrices by expansion (`expand`, falling back to the parts
+/// when it does not exist) or from the parts.
+fn equations_by(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces, expand: bool) -> Equations {
     let model = ctx.model;
     let n = model.coords.len();
     let q = ctx.v.q.clone();
@@ -129,7 +140,8 @@ pub fn equations(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces) -> Equa
     let mut state: Vec<VarId> = q.iter().chain(&qd).copied().collect();
     state.push(time);
     state.extend(contacts.details.iter().map(|d| d.track_offset));
-    let expanded: Option<Vec<ExprId>> = rest_lin.iter().map(|&e| ctx.a.taylor(e, &state, 1).ok()).collect();
+    let expanded: Option<Vec<ExprId>> =
+        if expand { rest_lin.iter().map(|&e| ctx.a.taylor(e, &state, 1).ok()).collect() } else { None };
     let (b_raw, c_raw, residual) = match expanded {
         Some(rows) => linear_from_expansion(ctx, &rows, &q, &qd),
         None => linear_from_parts(ctx, &fr, &fp, &dis, qc_lin, &dp_dq, &dp_dt),
@@ -247,4 +259,39 @@ fn linear_from_parts(
         residual.push(ctx.a.add(&[dp_dt[i], nf, fp[i], dis[i], nq]));
     }
     (b_raw, c_raw, residual)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::{CyclicTreatment, contact, energies, kinematics, routh};
+    use super::*;
+
+    /// Both ways to the linear matrices agree on the bogie (springs, dampers, creep) and the
+    /// top (gyroscopic, gravity): sums of the same products in another order, so 1e-12 of the
+    /// matrix scale.
+    #[test]
+    fn expansion_and_parts_give_the_same_linear_matrices() {
+        for name in ["bogie_two_axle.rail", "top_inverted.rail", "wheelset_balancer.rail"] {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models").join(name);
+            let model = rail_dsl::load(&path).map_err(|r| r.diagnostics).unwrap().model;
+            let mut mats = Vec::new();
+            for expand in [true, false] {
+                let mut ctx = Ctx::new(&model);
+                let kin: Vec<_> = model.bodies.iter().map(|b| kinematics::body_kinematics(&mut ctx, b)).collect();
+                let raw = energies::energies(&mut ctx, &kin).unwrap();
+                let contacts = contact::contacts(&mut ctx, &kin).unwrap();
+                let red = routh::eliminate(&mut ctx, &raw, CyclicTreatment::Routh).unwrap();
+                let eq = equations_by(&mut ctx, &red, &contacts, expand);
+                let vars = routh::default_point(&ctx);
+                let lin = &eq.linear;
+                mats.push([&lin.m, &lin.b, &lin.c].map(|m| ctx.a.eval_many(m, &vars)));
+            }
+            for k in 0..3 {
+                let scale = mats[0][k].iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                for (x, y) in mats[0][k].iter().zip(&mats[1][k]) {
+                    assert!((x - y).abs() <= 1e-12 * scale, "{name}: {x} vs {y}");
+                }
+            }
+        }
+    }
 }
