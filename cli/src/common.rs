@@ -47,11 +47,9 @@ pub fn load_model(path: &std::path::Path) -> Result<rail_dsl::Loaded, Failure> {
             }
             Ok(loaded)
         }
-        Err(rejected) => Err(Failure::BadInput(rail_dsl::diag::render(
-            &rejected.diagnostics,
-            &rejected.sources,
-            stderr_color(),
-        ))),
+        Err(rejected) => {
+            Err(Failure::BadInput(rail_dsl::diag::render(&rejected.diagnostics, &rejected.sources, stderr_color())))
+        }
     }
 }
 
