@@ -286,9 +286,9 @@ mod tests {
                 let lin = &eq.linear;
                 mats.push([&lin.m, &lin.b, &lin.c].map(|m| ctx.a.eval_many(m, &vars)));
             }
-            for k in 0..3 {
-                let scale = mats[0][k].iter().fold(0.0f64, |a, x| a.max(x.abs()));
-                for (x, y) in mats[0][k].iter().zip(&mats[1][k]) {
+            for (by_expansion, by_parts) in mats[0].iter().zip(&mats[1]) {
+                let scale = by_expansion.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                for (x, y) in by_expansion.iter().zip(by_parts) {
                     assert!((x - y).abs() <= 1e-12 * scale, "{name}: {x} vs {y}");
                 }
             }
