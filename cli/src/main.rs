@@ -38,6 +38,10 @@ enum Command {
     Subsystems(cmd::subsystems::Args),
     /// Force structure, Lyapunov function, Verbitskii condition, domain of attraction.
     Lyapunov(cmd::lyapunov::Args),
+    /// Integrate the nonlinear equations of motion from initial displacements (CSV, SVG, JSON).
+    Simulate(cmd::simulate::Args),
+    /// Emit the generated Rust module of a model (what build.rs writes).
+    Gen(cmd::r#gen::Args),
 }
 
 fn main() -> ExitCode {
@@ -52,6 +56,8 @@ fn main() -> ExitCode {
         Command::Sensitivity(args) => cmd::sensitivity::run(args),
         Command::Subsystems(args) => cmd::subsystems::run(args),
         Command::Lyapunov(args) => cmd::lyapunov::run(args),
+        Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Gen(args) => cmd::r#gen::run(args),
     };
     common::finish(result)
 }

@@ -22,13 +22,12 @@ mod synthetic {
 #[test]
 fn generated_tape_and_direct_evaluation_agree() {
     let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
-    let cases: [(rail_codegen::eom::Eom, Box<dyn Fn() -> Box<dyn Backend>>); 2] = [
-        (wheelset_eq3(), Box::new(|| Box::new(wheelset_eq3::WheelsetSuspended::default()))),
-        (synthetic(), Box::new(|| Box::new(synthetic::WheelsetSuspended::default()))),
+    let cases: [(&str, rail_codegen::eom::Eom, Box<dyn Backend>); 2] = [
+        ("wheelset_eq3", wheelset_eq3(), Box::new(wheelset_eq3::WheelsetSuspended::default())),
+        ("synthetic", synthetic(), Box::new(synthetic::WheelsetSuspended::default())),
     ];
-    for (eom, make) in cases {
+    for (name, eom, mut generated) in cases {
         let mut tape = tape_model_from_eom(&eom).unwrap();
-        let mut generated = make();
         let (mut worst_direct, mut worst_tape) = (0.0_f64, 0.0_f64);
         for _ in 0..200 {
             let (p, q, qd, t) = point(&mut rng, &eom);
@@ -38,7 +37,7 @@ fn generated_tape_and_direct_evaluation_agree() {
             worst_direct = worst_direct.max(max_rel_diff(&direct, &by_gen, 1e-12));
             worst_tape = worst_tape.max(max_rel_diff(&by_tape, &by_gen, 0.0));
         }
-        println!("{}: generated vs direct {worst_direct:e}, generated vs tape {worst_tape:e}", eom.model.name);
+        println!("{name}: generated vs direct {worst_direct:e}, generated vs tape {worst_tape:e}");
         assert!(worst_direct < 1e-12, "generated vs direct: {worst_direct:e}");
         assert!(worst_tape == 0.0, "generated vs tape differ: {worst_tape:e}");
     }

@@ -28,4 +28,3 @@ fn golden_files_are_current_and_generation_is_deterministic() {
         check_golden(name, &first);
     }
 }
-

@@ -54,7 +54,11 @@ pub enum Instr {
     /// `dst = tables[t](a)`.
     Table(Reg, Reg, u32),
     /// `bufs[buf][idx] = src`: writes one output entry.
-    Store { buf: u8, idx: u32, src: Reg },
+    Store {
+        buf: u8,
+        idx: u32,
+        src: Reg,
+    },
 }
 
 impl Instr {
@@ -63,8 +67,21 @@ impl Instr {
         use Instr::*;
         match *self {
             Add(d, ..) | Sub(d, ..) | Mul(d, ..) | Div(d, ..) | Powf(d, ..) => Some(d),
-            Neg(d, _) | Powi(d, _, _) | Sqrt(d, _) | Sin(d, _) | Cos(d, _) | Tan(d, _) | Exp(d, _) | Ln(d, _) | Abs(d, _)
-            | Sign(d, _) | Tanh(d, _) | Atan(d, _) | Relu(d, _) | Heaviside(d, _) | Table(d, _, _) => Some(d),
+            Neg(d, _)
+            | Powi(d, _, _)
+            | Sqrt(d, _)
+            | Sin(d, _)
+            | Cos(d, _)
+            | Tan(d, _)
+            | Exp(d, _)
+            | Ln(d, _)
+            | Abs(d, _)
+            | Sign(d, _)
+            | Tanh(d, _)
+            | Atan(d, _)
+            | Relu(d, _)
+            | Heaviside(d, _)
+            | Table(d, _, _) => Some(d),
             Store { .. } => None,
         }
     }
@@ -73,8 +90,21 @@ impl Instr {
         use Instr::*;
         match *self {
             Add(_, a, b) | Sub(_, a, b) | Mul(_, a, b) | Div(_, a, b) | Powf(_, a, b) => [Some(a), Some(b)],
-            Neg(_, a) | Powi(_, a, _) | Sqrt(_, a) | Sin(_, a) | Cos(_, a) | Tan(_, a) | Exp(_, a) | Ln(_, a) | Abs(_, a)
-            | Sign(_, a) | Tanh(_, a) | Atan(_, a) | Relu(_, a) | Heaviside(_, a) | Table(_, a, _) => [Some(a), None],
+            Neg(_, a)
+            | Powi(_, a, _)
+            | Sqrt(_, a)
+            | Sin(_, a)
+            | Cos(_, a)
+            | Tan(_, a)
+            | Exp(_, a)
+            | Ln(_, a)
+            | Abs(_, a)
+            | Sign(_, a)
+            | Tanh(_, a)
+            | Atan(_, a)
+            | Relu(_, a)
+            | Heaviside(_, a)
+            | Table(_, a, _) => [Some(a), None],
             Store { src, .. } => [Some(src), None],
         }
     }
@@ -162,7 +192,12 @@ impl Tape {
         [("mass".to_string(), &self.mass, Reads::NoVelocity), ("forcing".to_string(), &self.forcing, Reads::All)]
             .into_iter()
             .chain(std::iter::once(("linear".to_string(), &self.linear, Reads::ParamsOnly)))
-            .chain(self.dparam.iter().enumerate().map(|(p, b)| (format!("parameter derivative {p}"), b, Reads::ParamsOnly)))
+            .chain(
+                self.dparam
+                    .iter()
+                    .enumerate()
+                    .map(|(p, b)| (format!("parameter derivative {p}"), b, Reads::ParamsOnly)),
+            )
     }
 
     /// Checks the invariants in the module doc, so that evaluation cannot index out of bounds
@@ -515,7 +550,8 @@ mod tests {
     }
 
     fn info() -> ModelInfo {
-        let p = |name: &str, unit: &str, default| ParamInfo { name: name.into(), unit: unit.into(), default, bounds: None };
+        let p =
+            |name: &str, unit: &str, default| ParamInfo { name: name.into(), unit: unit.into(), default, bounds: None };
         ModelInfo {
             name: "osc".into(),
             title: String::new(),

@@ -148,7 +148,8 @@ impl Names {
                     format_ident!("Q{}", i)
                 }
             };
-            let clash_reserved = RESERVED_CONSTS.contains(&id.to_string().as_str()) || id.to_string().starts_with("TABLE_");
+            let clash_reserved =
+                RESERVED_CONSTS.contains(&id.to_string().as_str()) || id.to_string().starts_with("TABLE_");
             if let Some(j) = coords.iter().position(|o| *o == id) {
                 errors.push(
                     Diagnostic::error(
@@ -239,7 +240,8 @@ impl Emitter<'_> {
         let (line, _) = line_col(&src.text, span.start as usize);
         // The file name only: the path depends on where the generator was run from, and the
         // output must not.
-        let name = std::path::Path::new(&src.path).file_name().map_or(src.path.clone(), |f| f.to_string_lossy().into_owned());
+        let name =
+            std::path::Path::new(&src.path).file_name().map_or(src.path.clone(), |f| f.to_string_lossy().into_owned());
         Some(format!("{name}:{line}"))
     }
 
@@ -481,10 +483,8 @@ impl Emitter<'_> {
 
         // Kernels.
         let k = self.kernels;
-        let (mass_t, mass_q) = (
-            self.arg(&k.mass, "t", |s| s == Slot::Time),
-            self.arg(&k.mass, "q", |s| matches!(s, Slot::Q(_))),
-        );
+        let (mass_t, mass_q) =
+            (self.arg(&k.mass, "t", |s| s == Slot::Time), self.arg(&k.mass, "q", |s| matches!(s, Slot::Q(_))));
         let mass_body = self.body(&k.mass, &[format_ident!("m")]);
         let (f_t, f_q, f_qd) = (
             self.arg(&k.forcing, "t", |s| s == Slot::Time),
@@ -530,6 +530,48 @@ impl Emitter<'_> {
         ));
         let range_msg = |var: &str| format!("parameter index {{{var}}} out of range: `{}` has {np} parameters", m.name);
         let (range_i, range_p) = (range_msg("i"), range_msg("p"));
+        // A model without parameters gets no `match` with a single arm (clippy) and no unused
+        // arguments.
+        let (param_fns, dparam_fn, values) = if m.params.is_empty() {
+            (
+                quote! {
+                    fn param(&self, i: usize) -> f64 { panic!(#range_i) }
+                    fn set_param(&mut self, i: usize, _value: f64) { panic!(#range_i) }
+                },
+                quote! {
+                    fn linear_param_derivative_into(&self, p: usize, _dm: &mut [f64], _db: &mut [f64], _dc: &mut [f64]) {
+                        panic!(#range_p)
+                    }
+                },
+                format_ident!("_values"),
+            )
+        } else {
+            (
+                quote! {
+                    fn param(&self, i: usize) -> f64 {
+                        match i {
+                            #(#get_arms)*
+                            _ => panic!(#range_i),
+                        }
+                    }
+                    fn set_param(&mut self, i: usize, value: f64) {
+                        match i {
+                            #(#set_arms)*
+                            _ => panic!(#range_i),
+                        }
+                    }
+                },
+                quote! {
+                    fn linear_param_derivative_into(&self, p: usize, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+                        match p {
+                            #darms
+                            _ => panic!(#range_p),
+                        }
+                    }
+                },
+                format_ident!("values"),
+            )
+        };
         // `dead_code`: a user may include the items in a private module and use only some of them.
         let lints = quote!(#[allow(dead_code, non_snake_case, clippy::approx_constant, clippy::too_many_lines, clippy::unreadable_literal)]);
         let dead = quote!(#[allow(dead_code)]);
@@ -565,11 +607,11 @@ impl Emitter<'_> {
             #lints
             impl Params {
                 /// The values in declaration order.
-                pub fn to_array(&self) -> [f64; N_PARAMS] {
+                pub fn to_array(self) -> [f64; N_PARAMS] {
                     [#(#to_array),*]
                 }
                 /// Parameters from values in declaration order.
-                pub fn from_array(values: [f64; N_PARAMS]) -> Self {
+                pub fn from_array(#values: [f64; N_PARAMS]) -> Self {
                     Params { #(#from_array),* }
                 }
             }
@@ -614,18 +656,7 @@ impl Emitter<'_> {
                 fn param_unit(&self, i: usize) -> &str {
                     PARAM_UNITS[i]
                 }
-                fn param(&self, i: usize) -> f64 {
-                    match i {
-                        #(#get_arms)*
-                        _ => panic!(#range_i),
-                    }
-                }
-                fn set_param(&mut self, i: usize, value: f64) {
-                    match i {
-                        #(#set_arms)*
-                        _ => panic!(#range_i),
-                    }
-                }
+                #param_fns
                 fn speed_index(&self) -> Option<usize> {
                     #speed
                 }
@@ -646,12 +677,7 @@ impl Emitter<'_> {
                 fn linear_into(&self, m: &mut [f64], b: &mut [f64], c: &mut [f64]) {
                     #linear_body
                 }
-                fn linear_param_derivative_into(&self, p: usize, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
-                    match p {
-                        #darms
-                        _ => panic!(#range_p),
-                    }
-                }
+                #dparam_fn
             }
         }
     }

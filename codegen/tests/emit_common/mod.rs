@@ -40,19 +40,31 @@ fn vars(a: &mut Arena, model: &rail_dsl::ir::Model) -> Vars {
     Vars { p, q, qd, t, symbols }
 }
 
-fn finish(model: rail_dsl::ir::Model, mut a: Arena, symbols: Symbols, mass: Vec<ExprId>, forcing: Vec<ExprId>, lin: [Vec<ExprId>; 3]) -> Eom {
-    let dparam = symbols
-        .params
-        .iter()
-        .map(|&v| lin.clone().map(|mat| mat.iter().map(|&e| a.diff(e, v)).collect()))
-        .collect();
+fn finish(
+    model: rail_dsl::ir::Model,
+    mut a: Arena,
+    symbols: Symbols,
+    mass: Vec<ExprId>,
+    forcing: Vec<ExprId>,
+    lin: [Vec<ExprId>; 3],
+) -> Eom {
+    let dparam =
+        symbols.params.iter().map(|&v| lin.clone().map(|mat| mat.iter().map(|&e| a.diff(e, v)).collect())).collect();
     let [m, b, c] = lin;
     let zero = a.zero();
     Eom {
         model,
         arena: a,
         symbols,
-        energies: Energies { kinetic: zero, potential: zero, dissipation: zero, routhian: zero, r2: zero, r1: zero, r0: zero },
+        energies: Energies {
+            kinetic: zero,
+            potential: zero,
+            dissipation: zero,
+            routhian: zero,
+            r2: zero,
+            r1: zero,
+            r0: zero,
+        },
         mass,
         forcing,
         linear: Linearized { m, b, c, dparam },
@@ -117,7 +129,9 @@ pub fn synthetic() -> Eom {
     let v = vars(&mut a, &model);
     let [m, jz, r0, d, gamma, f, ky, kx, b, speed]: [ExprId; 10] = v.p.clone().try_into().unwrap();
     let (y, psi, yd, psid, t) = (v.q[0], v.q[1], v.qd[0], v.qd[1], v.t);
-    let profile = a.add_table("profile", Interp::Linear, vec![-0.01, 0.0, 0.004, 0.01], vec![-0.0006, 0.0, 0.0002, 0.0011]).unwrap();
+    let profile = a
+        .add_table("profile", Interp::Linear, vec![-0.01, 0.0, 0.004, 0.01], vec![-0.0006, 0.0, 0.0002, 0.0011])
+        .unwrap();
     let slope = a.slope_table(profile).unwrap();
     let s = a.sin(psi);
     let c = a.cos(psi);
@@ -211,7 +225,13 @@ pub fn eval_direct(eom: &Eom, p: &[f64], q: &[f64], qd: &[f64], t: f64) -> Vec<V
 }
 
 /// The same outputs through the runtime traits.
-pub fn eval_traits<M: rail_runtime::SecondOrder + rail_runtime::Linear>(model: &mut M, p: &[f64], q: &[f64], qd: &[f64], t: f64) -> Vec<Vec<f64>> {
+pub fn eval_traits<M: rail_runtime::SecondOrder + rail_runtime::Linear>(
+    model: &mut M,
+    p: &[f64],
+    q: &[f64],
+    qd: &[f64],
+    t: f64,
+) -> Vec<Vec<f64>> {
     for (i, &v) in p.iter().enumerate() {
         model.set_param(i, v);
     }

@@ -135,7 +135,7 @@ impl Default for Params {
 )]
 impl Params {
     /// The values in declaration order.
-    pub fn to_array(&self) -> [f64; N_PARAMS] {
+    pub fn to_array(self) -> [f64; N_PARAMS] {
         [
             self.m,
             self.J,

@@ -1,0 +1,143 @@
+//! Every model in `models/`: the interpreted tape against direct symbolic evaluation of the
+//! derived expressions (`Arena::eval`), for M, h, the linear M, B, C and every parameter
+//! derivative, on 100 random states and parameter sets per model; and the Rust generator's
+//! output is deterministic. (Generated code against the tape: the models crate's tests.)
+
+use std::path::PathBuf;
+
+use rail_codegen::eom::Eom;
+use rail_codegen::mechanics::{self, DeriveOptions};
+use rail_codegen::sym::ExprId;
+use rail_codegen::tape_compile::tape_model_from_eom;
+use rail_runtime::{Linear, SecondOrder};
+
+fn models() -> Vec<PathBuf> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "rail"))
+        .collect();
+    v.sort();
+    assert!(v.len() >= 6, "expected the six bundled models, found {v:?}");
+    v
+}
+
+fn derive(path: &PathBuf) -> Eom {
+    let model = match rail_dsl::load(path) {
+        Ok(l) => l.model,
+        Err(r) => panic!("{}", r.render()),
+    };
+    match mechanics::derive(&model, &DeriveOptions::default()) {
+        Ok(e) => e,
+        Err(d) => panic!("{}: {d:?}", path.display()),
+    }
+}
+
+/// Deterministic xorshift (no seed from the environment).
+struct Rng(u64);
+impl Rng {
+    fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        lo + (hi - lo) * ((self.0 >> 11) as f64 / (1u64 << 53) as f64)
+    }
+}
+
+fn direct(eom: &Eom, p: &[f64], q: &[f64], qd: &[f64], t: f64) -> Vec<Vec<f64>> {
+    let vars = eom.symbols.values(eom.arena.n_vars(), p, q, qd, t);
+    let ev = |es: &[ExprId]| eom.arena.eval_many(es, &vars);
+    let mut out = vec![ev(&eom.mass), ev(&eom.forcing), ev(&eom.linear.m), ev(&eom.linear.b), ev(&eom.linear.c)];
+    for d in &eom.linear.dparam {
+        out.extend(d.iter().map(|m| ev(m)));
+    }
+    out
+}
+
+fn through_traits<M: SecondOrder + Linear>(model: &mut M, p: &[f64], q: &[f64], qd: &[f64], t: f64) -> Vec<Vec<f64>> {
+    for (i, &v) in p.iter().enumerate() {
+        model.set_param(i, v);
+    }
+    let n = model.n_coords();
+    // NaN-filled, so an entry the backend forgets to write shows.
+    let buf = |len| vec![f64::NAN; len];
+    let (mut m, mut h) = (buf(n * n), buf(n));
+    model.mass_into(t, q, &mut m);
+    model.forcing_into(t, q, qd, &mut h);
+    let (mut lm, mut lb, mut lc) = (buf(n * n), buf(n * n), buf(n * n));
+    model.linear_into(&mut lm, &mut lb, &mut lc);
+    let mut out = vec![m, h, lm, lb, lc];
+    for i in 0..p.len() {
+        let (mut dm, mut db, mut dc) = (buf(n * n), buf(n * n), buf(n * n));
+        model.linear_param_derivative_into(i, &mut dm, &mut db, &mut dc);
+        out.extend([dm, db, dc]);
+    }
+    out
+}
+
+/// Largest difference relative to max(|a|, |b|, 1e-12 · the largest entry of the same matrix);
+/// the floor keeps entries that cancel to rounding noise from being compared with themselves.
+fn max_rel_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
+    let mut worst = 0.0_f64;
+    for (x, y) in a.iter().zip(b) {
+        let scale = x.iter().chain(y).filter(|v| v.is_finite()).fold(0.0_f64, |s, v| s.max(v.abs()));
+        for (u, v) in x.iter().zip(y) {
+            if u.is_nan() && v.is_nan() {
+                continue;
+            }
+            assert!(u.is_finite() && v.is_finite(), "one backend gives {u}, the other {v}");
+            let denom = u.abs().max(v.abs()).max(1e-12 * scale);
+            if denom > 0.0 {
+                worst = worst.max((u - v).abs() / denom);
+            }
+        }
+    }
+    worst
+}
+
+/// The tape performs the generated code's operations (divisions as divisions); `eval` multiplies
+/// by reciprocals and sums in id order, a few ulps apart per operation: 1e-12 relative bounds
+/// that with a wide margin for the expression depths of the car.
+#[test]
+fn tape_agrees_with_direct_evaluation_for_every_model() {
+    let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+    for path in models() {
+        let eom = derive(&path);
+        let mut tape = tape_model_from_eom(&eom).unwrap();
+        let n = eom.n();
+        let mut worst = 0.0_f64;
+        for _ in 0..100 {
+            // Parameters within a factor 2 of the file's values (signs kept), states of the
+            // size of hunting motion: ±10 mm, ±10 mrad, velocities ±0.1 m/s (rad/s).
+            let p: Vec<f64> = eom.model.params.iter().map(|p| p.value * rng.uniform(0.5, 2.0)).collect();
+            let q: Vec<f64> = (0..n).map(|_| rng.uniform(-0.01, 0.01)).collect();
+            let qd: Vec<f64> = (0..n).map(|_| rng.uniform(-0.1, 0.1)).collect();
+            let t = rng.uniform(0.0, 5.0);
+            let a = direct(&eom, &p, &q, &qd, t);
+            let b = through_traits(&mut tape, &p, &q, &qd, t);
+            worst = worst.max(max_rel_diff(&a, &b));
+        }
+        println!(
+            "{}: {} coordinates, tape {} instructions, worst relative difference {worst:e}",
+            eom.model.name,
+            n,
+            tape.tape().len()
+        );
+        assert!(worst < 1e-12, "{}: tape vs eval differ by {worst:e}", eom.model.name);
+    }
+}
+
+#[test]
+fn generated_source_is_deterministic_for_every_model() {
+    for path in models() {
+        let model = rail_dsl::load(&path).unwrap().model;
+        let a = rail_codegen::generate_source(&model).unwrap();
+        let b = rail_codegen::generate_source(&model).unwrap();
+        assert!(a == b, "{}: two generations differ", model.name);
+        assert!(a.starts_with("// @generated by rail-codegen"));
+        // The macro path's tokens print to the same items.
+        let tokens = rail_codegen::generate(&model).unwrap().to_string();
+        assert_eq!(tokens, rail_codegen::generate(&model).unwrap().to_string());
+    }
+}
