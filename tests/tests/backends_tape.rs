@@ -141,3 +141,24 @@ fn generated_source_is_deterministic_for_every_model() {
         assert_eq!(tokens, rail_codegen::generate(&model).unwrap().to_string());
     }
 }
+
+/// The first-order right-hand side over the tape: for `wheelset_suspended` M = diag(m, J)
+/// (seed eq. 3), so ẋ = (q̇, h₀/m, h₁/J) with h from direct evaluation; one division each
+/// after an LU of a diagonal matrix (exact pivots): 1e-15 relative.
+#[test]
+fn first_order_rhs_over_the_tape_solves_the_mass_matrix() {
+    use rail_runtime::first_order::FirstOrder;
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/wheelset_suspended.rail");
+    let eom = derive(&path);
+    let p = eom.model.param_values();
+    let (q, qd, t) = ([0.003, -0.002], [0.05, 0.01], 0.5);
+    let h = direct(&eom, &p, &q, &qd, t)[1].clone();
+    let (m, jz) = (p[eom.model.param_id("m").unwrap().index()], p[eom.model.param_id("J").unwrap().index()]);
+    let mut rhs = FirstOrder::new(tape_model_from_eom(&eom).unwrap());
+    let mut xdot = [0.0; 4];
+    rhs.rhs_into(t, &[q[0], q[1], qd[0], qd[1]], &mut xdot).unwrap();
+    assert_eq!(&xdot[..2], &qd);
+    for (got, want) in xdot[2..].iter().zip([h[0] / m, h[1] / jz]) {
+        assert!((got - want).abs() <= 1e-15 * want.abs(), "{got} vs {want}");
+    }
+}
