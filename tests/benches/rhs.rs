@@ -8,8 +8,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use rail_runtime::SecondOrder;
 use rail_runtime::first_order::FirstOrder;
+use rail_runtime::{Model, SecondOrder};
 use rail_tests::repo_root;
 
 /// A state within the range of hunting motion (mm, mrad; cm/s), the same for every backend:
@@ -27,6 +27,7 @@ fn tape(name: &str) -> rail_runtime::tape::TapeModel {
 }
 
 /// The parameters of models/wheelset_suspended.rail, SI.
+#[derive(Debug)]
 struct Wheelset {
     m: f64,
     j: f64,
@@ -73,6 +74,57 @@ fn hand_rhs(p: &Wheelset, x: &[f64; 4], xdot: &mut [f64; 4]) {
     *xdot = [yd, psid, qy / p.m, qpsi / p.j];
 }
 
+/// The same hand-written wheelset as a [`SecondOrder`] model, so it runs through the same
+/// `FirstOrder` (LU of M per call) as the generated and taped models: the difference to the
+/// generated model is then the kernels alone.
+#[derive(Debug)]
+struct HandWheelset(Wheelset);
+
+impl Model for HandWheelset {
+    fn name(&self) -> &str {
+        "wheelset_suspended"
+    }
+    fn n_coords(&self) -> usize {
+        2
+    }
+    fn coord_name(&self, i: usize) -> &str {
+        ["y", "psi"][i]
+    }
+    fn coord_unit(&self, i: usize) -> &str {
+        ["m", "rad"][i]
+    }
+    fn n_params(&self) -> usize {
+        0
+    }
+    fn param_name(&self, _: usize) -> &str {
+        unreachable!("HandWheelset::param_name: the bench sets no parameters")
+    }
+    fn param_unit(&self, _: usize) -> &str {
+        unreachable!("HandWheelset::param_unit: the bench sets no parameters")
+    }
+    fn param(&self, _: usize) -> f64 {
+        unreachable!("HandWheelset::param: the bench sets no parameters")
+    }
+    fn set_param(&mut self, _: usize, _: f64) {
+        unreachable!("HandWheelset::set_param: the bench sets no parameters")
+    }
+    fn speed_index(&self) -> Option<usize> {
+        None
+    }
+}
+
+impl SecondOrder for HandWheelset {
+    fn mass_into(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
+        m.copy_from_slice(&[self.0.m, 0.0, 0.0, self.0.j]);
+    }
+    fn forcing_into(&self, _t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
+        let mut xdot = [0.0; 4];
+        hand_rhs(&self.0, &[q[0], q[1], qd[0], qd[1]], &mut xdot);
+        h[0] = xdot[2] * self.0.m;
+        h[1] = xdot[3] * self.0.j;
+    }
+}
+
 fn check_close(name: &str, what: &str, a: &[f64], b: &[f64]) {
     let scale = a.iter().fold(0.0_f64, |s, v| s.max(v.abs()));
     // The same formula in another order of operations: rounding only, relative to the largest
@@ -98,6 +150,11 @@ fn bench_model<M: SecondOrder>(c: &mut Criterion, name: &str, generated: M) {
         hand_rhs(&WHEELSET, &xh, &mut dh);
         check_close(name, "generated and hand-written", &xg, &dh);
         group.bench_function("hand-written", |b| b.iter(|| hand_rhs(black_box(&WHEELSET), black_box(&xh), &mut dh)));
+        let mut hf = FirstOrder::new(HandWheelset(WHEELSET));
+        let mut xf = vec![0.0; 4];
+        hf.rhs_into(0.0, &x, &mut xf).unwrap();
+        check_close(name, "generated and hand-written through FirstOrder", &xg, &xf);
+        group.bench_function("hand-written+LU", |b| b.iter(|| hf.rhs_into(0.0, black_box(&x), &mut xf).unwrap()));
     }
     group.finish();
 }
