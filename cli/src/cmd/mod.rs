@@ -10,4 +10,5 @@ pub mod locus;
 pub mod lyapunov;
 pub mod sensitivity;
 pub mod simulate;
+pub mod simulate;
 pub mod subsystems;
