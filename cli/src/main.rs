@@ -40,8 +40,6 @@ enum Command {
     Lyapunov(cmd::lyapunov::Args),
     /// Integrate the nonlinear equations of motion from initial displacements (CSV, SVG, JSON).
     Simulate(cmd::simulate::Args),
-    /// Integrate the nonlinear equations of motion from initial displacements (CSV, SVG, JSON).
-    Simulate(cmd::simulate::Args),
     /// Emit the generated Rust module of a model (what build.rs writes).
     Gen(cmd::r#gen::Args),
 }
@@ -58,7 +56,6 @@ fn main() -> ExitCode {
         Command::Sensitivity(args) => cmd::sensitivity::run(args),
         Command::Subsystems(args) => cmd::subsystems::run(args),
         Command::Lyapunov(args) => cmd::lyapunov::run(args),
-        Command::Simulate(args) => cmd::simulate::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Gen(args) => cmd::r#gen::run(args),
     };

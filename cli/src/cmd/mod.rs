@@ -10,5 +10,4 @@ pub mod locus;
 pub mod lyapunov;
 pub mod sensitivity;
 pub mod simulate;
-pub mod simulate;
 pub mod subsystems;
