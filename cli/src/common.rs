@@ -56,10 +56,8 @@ pub fn load_model(path: &std::path::Path) -> Result<rail_dsl::Loaded, Failure> {
 /// Parses `NAME=VALUE` (VALUE in SI units) for `--set`.
 pub fn parse_set(s: &str) -> Result<(String, f64), String> {
     let (name, value) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, found `{s}`"))?;
-    let value: f64 = value
-        .trim()
-        .parse()
-        .map_err(|_| format!("`{}` is not a number (give the value in SI units)", value.trim()))?;
+    let value: f64 =
+        value.trim().parse().map_err(|_| format!("`{}` is not a number (give the value in SI units)", value.trim()))?;
     if !value.is_finite() {
         return Err(format!("`{s}`: the value must be finite"));
     }

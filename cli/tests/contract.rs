@@ -103,7 +103,9 @@ fn eig_json_reports_every_root_and_the_margin() {
         }
         // f = |Im λ| / 2π and ζ = −Re λ / |λ|.
         let (re, im) = (r["re"].as_f64().unwrap(), r["im"].as_f64().unwrap());
-        assert!((r["freq_hz"].as_f64().unwrap() - im.abs() / (2.0 * std::f64::consts::PI)).abs() < 1e-12 * (1.0 + im.abs()));
+        assert!(
+            (r["freq_hz"].as_f64().unwrap() - im.abs() / (2.0 * std::f64::consts::PI)).abs() < 1e-12 * (1.0 + im.abs())
+        );
         assert!((r["damping_ratio"].as_f64().unwrap() + re / re.hypot(im)).abs() < 1e-12);
     }
 }
@@ -149,8 +151,11 @@ fn bad_input_exits_2_with_a_located_diagnostic() {
     let dir = std::env::temp_dir().join(format!("rail-cli-contract-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let file = dir.join("bad.rail");
-    std::fs::write(&file, "model bad \"x\" {\n  param m = 10 kg\n  coord y : m\n  body b { mass mm position (0, y, 0) }\n}\n")
-        .unwrap();
+    std::fs::write(
+        &file,
+        "model bad \"x\" {\n  param m = 10 kg\n  coord y : m\n  body b { mass mm position (0, y, 0) }\n}\n",
+    )
+    .unwrap();
     let out = rail(&["eig", file.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);

@@ -49,7 +49,9 @@ fn every_construct_is_accepted() {
 
 #[test]
 fn values_are_converted_to_si() {
-    let m = load("  speed V = 120 km/h in 1 m/s .. 100 m/s\n  param a = 5 deg\n  param c = 20 N*s/m\n  spring s1 b -- track along x stiffness k * a * c / V * (1 m/s) / (1 N*s/m)\n");
+    let m = load(
+        "  speed V = 120 km/h in 1 m/s .. 100 m/s\n  param a = 5 deg\n  param c = 20 N*s/m\n  spring s1 b -- track along x stiffness k * a * c / V * (1 m/s) / (1 N*s/m)\n",
+    );
     let p = |n: &str| &m.params[m.param_id(n).expect(n).index()];
     // Exact: the conversion multiplies the written value by the unit's factor (one rounding).
     assert_eq!(p("k").value, 1e6); // 1 kN/mm = 1e3 / 1e-3 N/m
@@ -70,7 +72,13 @@ fn lets_are_substituted_and_frames_resolved() {
     let m = load("  let twice = 2 * k\n  spring s1 b.box(0, 1 m, 0) -- track(0, 1 m, 0) along y stiffness twice\n");
     let k = m.param_id("k").expect("k");
     let e = &m.elements[0];
-    assert_eq!(e.direction, ir::Direction::Axis(ir::Axis::Y, ir::Characteristic::Linear(Expr::Mul(Box::new(Expr::Num(2.0)), Box::new(Expr::Param(k))))));
+    assert_eq!(
+        e.direction,
+        ir::Direction::Axis(
+            ir::Axis::Y,
+            ir::Characteristic::Linear(Expr::Mul(Box::new(Expr::Num(2.0)), Box::new(Expr::Param(k))))
+        )
+    );
     // `box` is the frame after the first rotation (yaw), before the spin.
     assert_eq!(e.a.frame, ir::FrameRef::Body { body: ir::BodyId(0), after: 1 });
     assert_eq!(e.b.frame, ir::FrameRef::Track);
@@ -85,7 +93,10 @@ fn lets_are_substituted_and_frames_resolved() {
 fn creep_laws_fill_their_coefficients() {
     let m = load("  wheelset b { half_gauge 0.75 m  radius 0.45 m  profile cone(0.05)  creep linear(6 MN) }\n");
     let w = &m.wheelsets[0];
-    assert_eq!(w.creep, ir::CreepLaw::Linear { f11: Expr::Num(6e6), f22: Expr::Num(6e6), f23: Expr::Num(0.0), f33: Expr::Num(0.0) });
+    assert_eq!(
+        w.creep,
+        ir::CreepLaw::Linear { f11: Expr::Num(6e6), f22: Expr::Num(6e6), f23: Expr::Num(0.0), f33: Expr::Num(0.0) }
+    );
     assert_eq!(w.profile, ir::Profile::Cone(Expr::Num(0.05)));
     assert_eq!(w.half_gauge, Expr::Num(0.75));
     assert!(!w.spin_creep && !w.gravitational_stiffness);

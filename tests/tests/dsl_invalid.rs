@@ -75,7 +75,10 @@ fn every_invalid_fixture_gives_its_diagnostic() {
                 .diagnostics
                 .iter()
                 .map(|d| {
-                    let (l, c) = rejected.sources.get(d.span.file as usize).map_or((0, 0), |s| line_col(&s.1, d.span.start as usize));
+                    let (l, c) = rejected
+                        .sources
+                        .get(d.span.file as usize)
+                        .map_or((0, 0), |s| line_col(&s.1, d.span.start as usize));
                     format!("  file {} {l}:{c}: {}", d.span.file, d.message)
                 })
                 .collect();
@@ -92,7 +95,9 @@ fn every_invalid_fixture_gives_its_diagnostic() {
         // The rendering points at the same place, rustc-style.
         let rendered = rejected.render();
         let file = match &expected.file {
-            Some(f) => rejected.sources.iter().map(|s| s.0.clone()).find(|p| p.ends_with(f.as_str())).unwrap_or_default(),
+            Some(f) => {
+                rejected.sources.iter().map(|s| s.0.clone()).find(|p| p.ends_with(f.as_str())).unwrap_or_default()
+            }
             None => case.display().to_string(),
         };
         let arrow = format!("--> {file}:{}:{}", expected.line, expected.column);

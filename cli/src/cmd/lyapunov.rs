@@ -34,7 +34,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
                 ))
             })?;
             if *delta <= 0.0 {
-                return Err(Failure::BadInput(format!("error: `--clearance`: the clearance must be positive, got {delta}")));
+                return Err(Failure::BadInput(format!(
+                    "error: `--clearance`: the clearance must be positive, got {delta}"
+                )));
             }
             Some((i, *delta))
         }
