@@ -47,8 +47,8 @@ pub fn lu_factor(a: &mut [f64], n: usize, perm: &mut [usize]) -> Result<(), (usi
                 (p, best) = (i, v);
             }
         }
-        // `!(best > tiny)` also catches NaN entries.
-        if !(best > tiny) {
+        // NaN entries count as singular too.
+        if best.is_nan() || best <= tiny {
             return Err((k, best, scale));
         }
         perm[k] = p;
@@ -71,8 +71,8 @@ pub fn lu_factor(a: &mut [f64], n: usize, perm: &mut [usize]) -> Result<(), (usi
 
 /// Solves `A x = b` in place in `b`, with `a` and `perm` from [`lu_factor`].
 pub fn lu_solve(a: &[f64], n: usize, perm: &[usize], b: &mut [f64]) {
-    for k in 0..n {
-        b.swap(k, perm[k]);
+    for (k, &p) in perm.iter().enumerate().take(n) {
+        b.swap(k, p);
     }
     for i in 0..n {
         let mut s = b[i];

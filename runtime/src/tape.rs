@@ -247,15 +247,15 @@ impl Tape {
                     }
                     written[d as usize] = true;
                 }
-                if let Instr::Table(_, _, t) = *ins {
-                    if t as usize >= self.tables.len() {
-                        return err(format!("{name} block, instruction {k}: no table {t}"));
-                    }
+                if let Instr::Table(_, _, t) = *ins
+                    && t as usize >= self.tables.len()
+                {
+                    return err(format!("{name} block, instruction {k}: no table {t}"));
                 }
-                if let Instr::Store { buf, idx, .. } = *ins {
-                    if buf as usize >= n_bufs || idx as usize >= buf_len {
-                        return err(format!("{name} block, instruction {k}: stores outside the output ({buf}, {idx})"));
-                    }
+                if let Instr::Store { buf, idx, .. } = *ins
+                    && (buf as usize >= n_bufs || idx as usize >= buf_len)
+                {
+                    return err(format!("{name} block, instruction {k}: stores outside the output ({buf}, {idx})"));
                 }
             }
         }

@@ -3,7 +3,7 @@
 //! derivative, on 100 random states and parameter sets per model; and the Rust generator's
 //! output is deterministic. (Generated code against the tape: the models crate's tests.)
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use rail_codegen::eom::Eom;
 use rail_codegen::mechanics::{self, DeriveOptions};
@@ -23,7 +23,7 @@ fn models() -> Vec<PathBuf> {
     v
 }
 
-fn derive(path: &PathBuf) -> Eom {
+fn derive(path: &Path) -> Eom {
     let model = match rail_dsl::load(path) {
         Ok(l) => l.model,
         Err(r) => panic!("{}", r.render()),
