@@ -41,7 +41,10 @@ pub fn run(args: Args) -> Result<(), Failure> {
         match load_model(file) {
             Ok(loaded) => {
                 if !args.json {
-                    println!("{}", summary(&loaded.model, &file.display().to_string()));
+                    crate::analysis::write_stdout(&format!(
+                        "{}\n",
+                        summary(&loaded.model, &file.display().to_string())
+                    ))?;
                 }
                 models.push(loaded.model);
             }
@@ -56,7 +59,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
             Some(serde_json::to_string_pretty(&models))
         };
         if let Some(text) = text {
-            println!("{}", text.map_err(|e| Failure::Analysis(format!("cannot write JSON: {e}")))?);
+            let text = text.map_err(|e| Failure::Analysis(format!("cannot write JSON: {e}")))?;
+            crate::analysis::write_stdout(&format!("{text}\n"))?;
         }
     }
     if rejected.is_empty() { Ok(()) } else { Err(Failure::BadInput(rejected)) }

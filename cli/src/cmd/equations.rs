@@ -15,6 +15,14 @@ pub struct Args {
     pub latex: bool,
 }
 
+/// `writeln!` into the output text; writing to a `String` cannot fail.
+macro_rules! outln {
+    ($out:ident, $($arg:tt)*) => {{
+        use std::fmt::Write as _;
+        let _ = writeln!($out, $($arg)*);
+    }};
+}
+
 pub fn run(args: Args) -> Result<(), Failure> {
     let loaded = common::load_model(&args.file)?;
     let model = &loaded.model;
@@ -33,6 +41,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         }
     };
     let show = |e| if args.latex { a.latex(e, symbol) } else { a.display(e) };
+    let mut out = String::new();
     let kinds = [
         "inertia",
         "centrifugal, gyroscopic (Routh function)",
@@ -41,32 +50,32 @@ pub fn run(args: Args) -> Result<(), Failure> {
         "wheel-rail contact",
     ];
     if args.latex {
-        println!("% {}: equations of motion, E_i = 0, by force kind", model.name);
-        println!("\\begin{{aligned}}");
+        outln!(out, "% {}: equations of motion, E_i = 0, by force kind", model.name);
+        outln!(out, "\\begin{{aligned}}");
     } else {
-        println!("{}: equations of motion, each E = 0, by force kind", model.name);
+        outln!(out, "{}: equations of motion, each E = 0, by force kind", model.name);
     }
     for (i, coord) in model.coords.iter().enumerate() {
         let t = &d.terms[i];
         let parts = [t.inertia, t.kinetic, t.potential, t.dissipative, t.contact];
         if args.latex {
             let sym = latex_symbol(&coord.name);
-            println!("&\\text{{equation of }} {sym}: \\\\");
+            outln!(out, "&\\text{{equation of }} {sym}: \\\\");
         } else {
-            println!("\nequation of {}:", coord.name);
+            outln!(out, "\nequation of {}:", coord.name);
         }
         for (label, &e) in kinds.iter().zip(&parts) {
             if a.is_zero(e) {
                 continue;
             }
             if args.latex {
-                println!("&\\quad + \\left[{}\\right] && \\text{{{label}}} \\\\", show(e));
+                outln!(out, "&\\quad + \\left[{}\\right] && \\text{{{label}}} \\\\", show(e));
             } else {
-                println!("  {label}:\n    {}", show(e));
+                outln!(out, "  {label}:\n    {}", show(e));
             }
         }
         if args.latex {
-            println!("&\\quad = 0 \\\\");
+            outln!(out, "&\\quad = 0 \\\\");
         }
     }
     // The linear equations about the undisturbed motion, Σ_j (M_ij q̈_j + B_ij q̇_j + C_ij q_j).
@@ -86,27 +95,27 @@ pub fn run(args: Args) -> Result<(), Failure> {
         })
         .collect();
     if args.latex {
-        println!("&\\text{{linear, about the undisturbed motion:}} \\\\");
+        outln!(out, "&\\text{{linear, about the undisturbed motion:}} \\\\");
     } else {
-        println!("\nlinear equations about the undisturbed motion (q = 0):");
+        outln!(out, "\nlinear equations about the undisturbed motion (q = 0):");
     }
     for (coord, &e) in model.coords.iter().zip(&linear) {
         if args.latex {
-            println!("&{} = 0 \\\\", arena.latex(e, symbol));
+            outln!(out, "&{} = 0 \\\\", arena.latex(e, symbol));
         } else {
-            println!("  {}: {} = 0", coord.name, arena.display(e));
+            outln!(out, "  {}: {} = 0", coord.name, arena.display(e));
         }
     }
     let en = &d.eom.energies;
     for (name, e) in [("R2", en.r2), ("R1", en.r1), ("R0", en.r0)] {
         if args.latex {
-            println!("&{name} = {} \\\\", show(e));
+            outln!(out, "&{name} = {} \\\\", show(e));
         } else {
-            println!("\n{name} = {}", show(e));
+            outln!(out, "\n{name} = {}", show(e));
         }
     }
     if args.latex {
-        println!("\\end{{aligned}}");
+        outln!(out, "\\end{{aligned}}");
     }
-    Ok(())
+    crate::analysis::write_stdout(&out)
 }
