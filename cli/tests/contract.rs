@@ -83,7 +83,8 @@ fn linear_json_holds_seed_eq_3_matrices_and_their_force_structure() {
             assert!(close(c[i][j], expect_c[i][j]), "C[{i}][{j}] = {}", c[i][j]);
         }
     }
-    // N = (C − Cᵀ)/2: the circulatory part of the creep forces.
+    // N = (C − Cᵀ)/2: the circulatory part of the creep forces; the entry is −6.5e6, so 1e-3
+    // absolute is 1.5e-10 relative, round-off of one subtraction of 1e7-sized numbers.
     let n = matrix(&out["N"]);
     assert!((n[0][1] - (expect_c[0][1] - expect_c[1][0]) / 2.0).abs() < 1e-3);
     assert!(matrix(&out["G"]).iter().flatten().all(|&x| x == 0.0), "no gyroscopic forces without roll");

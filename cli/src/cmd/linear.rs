@@ -57,7 +57,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
             "M": rows(&m, n), "B": rows(&b, n), "C": rows(&c, n),
             "D": rows(&dm, n), "G": rows(&g, n), "K": rows(&k, n), "N": rows(&nm, n),
         });
-        return print(&format!("{out}\n"));
+        return crate::analysis::write_stdout(&format!("{out}\n"));
     }
     let mut text = match speed {
         Some(v) => format!("{}: M q'' + B q' + C q = 0 at V = {v} m/s\n", model.name),
@@ -80,16 +80,5 @@ pub fn run(args: Args) -> Result<(), Failure> {
             text += &format!("  {:>w$}  {}\n", coords[i], row.join(" "));
         }
     }
-    print(&text)
-}
-
-/// Writes to stdout; a closed pipe (`rail linear ... | head`) ends the output quietly.
-pub fn print(text: &str) -> Result<(), Failure> {
-    use std::io::Write;
-    match std::io::stdout().lock().write_all(text.as_bytes()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(Failure::Analysis(format!("cannot write to stdout: {e}")))
-        }
-        _ => Ok(()),
-    }
+    crate::analysis::write_stdout(&text)
 }
