@@ -201,6 +201,7 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
         let mrel = ctx.a.neg(rel);
         let r0 = ctx.lower(&ws.radius);
         let d = ctx.lower(&ws.half_gauge);
+        let normal_load = ws.normal_load.as_ref().map(|n| ctx.lower(n));
         // Δr for the left wheel at rel, the right wheel at −rel.
         let dr = match &ws.profile {
             ir::Profile::Cone(gamma) => {
@@ -250,7 +251,8 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
             let wn = ctx.dot(omega, normal);
             let phi = ctx.a.mul2(wn, inv_speed);
             let creepages = Creepages { longitudinal: xi_x, lateral: xi_y, spin: phi };
-            let forces = law.forces(&mut ctx.a, &creepages);
+            let load = normal_load.map(|n| creep::Load { nominal: n, current: n });
+            let forces = law.forces(&mut ctx.a, &creepages, load);
             // Virtual power: Q_i = F·∂v_P/∂q̇_i + Mz ∂(ω·n)/∂q̇_i
             let fx = ctx.scale3(forces.longitudinal, e_long);
             let fy = ctx.scale3(forces.lateral, e_lat);

@@ -32,9 +32,20 @@ pub struct CreepForces {
     pub spin_moment: ExprId,
 }
 
+/// The normal load of one wheel (N): the nominal value the law's coefficients refer to and the
+/// current one (which may vary with time). With `current == nominal` every load factor of a law
+/// vanishes symbolically.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Load {
+    pub nominal: ExprId,
+    pub current: ExprId,
+}
+
 /// A creep law.
 pub trait CreepLaw: std::fmt::Debug {
-    fn forces(&self, a: &mut Arena, c: &Creepages) -> CreepForces;
+    /// The forces at the creepages `c` under the normal load `load` (None when the wheelset
+    /// declares no `load`; laws that need one are rejected before).
+    fn forces(&self, a: &mut Arena, c: &Creepages, load: Option<Load>) -> CreepForces;
 }
 
 /// Kalker's linear law with the coefficients as expressions.
@@ -49,18 +60,39 @@ pub struct LinearCreep {
 }
 
 impl CreepLaw for LinearCreep {
-    fn forces(&self, a: &mut Arena, c: &Creepages) -> CreepForces {
-        let x = a.mul2(self.f11, c.longitudinal);
+    fn forces(&self, a: &mut Arena, c: &Creepages, load: Option<Load>) -> CreepForces {
+        // Kalker: f11 = G ab C11, f22 = G ab C22, f23 = G (ab)^{3/2} C23, f33 = G (ab)^2 C33
+        // and, by Hertz, a and b each grow as N^{1/3} at fixed ratio b/a, so ab ∝ N^{2/3}: at the
+        // current load the coefficients are the nominal ones times r^{2/3}, r^{2/3}, r, r^{4/3},
+        // r = N/N0. With N = N0 the ratio is 1 symbolically and every factor vanishes.
+        let [f11, f22, f23, f33] = match load {
+            Some(l) => {
+                let ratio = a.div(l.current, l.nominal);
+                let mut scaled = |f: ExprId, e: f64| {
+                    let e = a.num(e);
+                    let p = a.pow(ratio, e);
+                    a.mul2(p, f)
+                };
+                [
+                    scaled(self.f11, 2.0 / 3.0),
+                    scaled(self.f22, 2.0 / 3.0),
+                    scaled(self.f23, 1.0),
+                    scaled(self.f33, 4.0 / 3.0),
+                ]
+            }
+            None => [self.f11, self.f22, self.f23, self.f33],
+        };
+        let x = a.mul2(f11, c.longitudinal);
         let longitudinal = a.neg(x);
-        let y = a.mul2(self.f22, c.lateral);
+        let y = a.mul2(f22, c.lateral);
         let mut lateral = a.neg(y);
         let mut spin_moment = a.zero();
         if self.spin {
             // Y −= f23 φ; Mz = f23 ξy − f33 φ
-            let yp = a.mul2(self.f23, c.spin);
+            let yp = a.mul2(f23, c.spin);
             lateral = a.sub(lateral, yp);
-            let m1 = a.mul2(self.f23, c.lateral);
-            let m2 = a.mul2(self.f33, c.spin);
+            let m1 = a.mul2(f23, c.lateral);
+            let m2 = a.mul2(f33, c.spin);
             spin_moment = a.sub(m1, m2);
         }
         CreepForces { longitudinal, lateral, spin_moment }
@@ -89,5 +121,24 @@ pub fn law(ctx: &mut Ctx, ws: &ir::Wheelset, span: rail_dsl::diag::Span) -> Resu
             format!("nonlinear creep law `{law}` is not supported by the derivation yet"),
         )
         .with_help("use `creep linear(f)` or `linear(f11, f22, f23, f33)` for now")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// With the current load equal to the nominal one the load factor (N/N0)^{2/3} is 1 by
+    /// canonicalisation, so the forces are the very nodes of the law without a load.
+    #[test]
+    fn linear_law_at_nominal_load_has_no_load_factor() {
+        let mut a = Arena::new();
+        let [f11, f22, f23, f33, n, xx, xy, sp] =
+            ["f11", "f22", "f23", "f33", "N", "xi_x", "xi_y", "phi"].map(|s| a.var(s));
+        let law = LinearCreep { f11, f22, f23, f33, spin: true };
+        let c = Creepages { longitudinal: xx, lateral: xy, spin: sp };
+        let without = law.forces(&mut a, &c, None);
+        let with = law.forces(&mut a, &c, Some(Load { nominal: n, current: n }));
+        assert_eq!(without, with);
     }
 }
