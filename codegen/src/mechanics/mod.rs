@@ -38,7 +38,10 @@ pub mod contact;
 pub mod creep;
 pub mod energies;
 pub mod equations;
+pub mod kalker;
 pub mod kinematics;
+pub mod nonlinear;
+pub mod normal;
 pub mod routh;
 
 use rail_dsl::diag::Diagnostic;
