@@ -19,7 +19,7 @@ use std::fmt;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::evd::{self, ComputeEigenvectors, EvdParams};
 use faer::{MatMut, MatRef, Par, Spec};
-use nalgebra::{Complex, DMatrix};
+use nalgebra::{Complex, DMatrix, DVector};
 use serde::Serialize;
 
 use crate::model::{Linear, LinearExt, LinearMatrices};
@@ -440,6 +440,42 @@ fn refine_vectors(a: &DMatrix<f64>, values: &[C64], v: &mut DMatrix<C64>, left: 
     }
 }
 
+/// The unit right eigenvector of `a` for one computed eigenvalue `lambda`, by inverse
+/// iteration on `A − σI`, `σ = λ + 1e-10‖A‖(1 + i)` (the offset keeps the LU away from an exact
+/// zero pivot; each step multiplies the other eigen-components by `|σ − λ| / |λ_k − σ|`, so
+/// three steps leave them at rounding level unless another root lies within ~1e-6‖A‖), with
+/// the residual check of [`eig`]. For analyses that need one mode (the critical one) and not
+/// the whole eigenvector matrix: one complex LU of order 2n instead of the back-substitution of
+/// every vector from the Schur form.
+pub fn right_vector(a: &DMatrix<f64>, lambda: C64) -> Result<DVector<C64>, AnalysisError> {
+    let n = a.nrows();
+    if a.ncols() != n {
+        return Err(AnalysisError::Dimension { what: "A (square)", expected: n, found: a.ncols() });
+    }
+    check_finite("A", a)?;
+    let norm = a.norm().max(f64::MIN_POSITIVE);
+    let not_converged = |residual: f64| AnalysisError::NoConvergence { order: n, residual, speed: None };
+    if !(lambda.re.is_finite() && lambda.im.is_finite()) {
+        return Err(not_converged(f64::INFINITY));
+    }
+    let sigma = lambda + C64::new(1.0, 1.0) * (1e-10 * norm);
+    let shifted =
+        DMatrix::from_fn(n, n, |r, c| C64::new(a[(r, c)], 0.0) - if r == c { sigma } else { C64::new(0.0, 0.0) });
+    let lu = shifted.lu();
+    // The fixed generic start vector of `refine_vectors` (deterministic output).
+    let mut x = DVector::from_fn(n, |i, _| C64::new(1.0 + ((7 * i) % 17) as f64 / 17.0, ((5 * i) % 11) as f64 / 11.0));
+    for _ in 0..3 {
+        let y = lu.solve(&x).ok_or_else(|| not_converged(f64::INFINITY))?;
+        x = y.unscale(y.norm().max(f64::MIN_POSITIVE));
+    }
+    let v = DMatrix::from_column_slice(n, 1, x.as_slice());
+    let residual = column_residual(a, lambda, &v, 0, false) / norm;
+    if !(residual <= RESIDUAL_LIMIT) {
+        return Err(not_converged(residual));
+    }
+    Ok(x)
+}
+
 /// Complex vectors from faer's real layout: a pair at j, j+1 is `x ± i y`.
 fn complex_vectors(w: &DMatrix<f64>, s_im: &[f64]) -> DMatrix<C64> {
     let n = w.nrows();
@@ -728,6 +764,27 @@ pub(crate) mod tests {
             let smallest = v.clone().svd(false, false).singular_values.min();
             assert!(smallest > 1e-8, "N = {wheelsets}: eigenvector matrix nearly singular ({smallest:e})");
         }
+    }
+
+    #[test]
+    fn one_right_vector_by_inverse_iteration_matches_the_full_solver() {
+        // For each root of the open chain (simple roots): A v = λ v to rounding, and the
+        // vector is the solver's up to a unit factor (|v_solverᴴ v| = 1 for unit vectors).
+        let chain = HandModel::wheelset_chain(5, false).with("V", 110.0);
+        let a = first_order(&chain.linear()).unwrap();
+        let e = eig(&a, Vectors::Right).unwrap();
+        let full = e.right.as_ref().unwrap();
+        let ac = a.map(|x| C64::new(x, 0.0));
+        for (j, &lambda) in e.values.iter().enumerate() {
+            let v = right_vector(&a, lambda).unwrap();
+            // Backward-stable residual, n ε ≈ 1e-14 of ‖A‖; 1e-12 leaves room.
+            assert!((&ac * &v - &v * lambda).norm() / a.norm() < 1e-12, "root {j}");
+            let overlap = full.column(j).dotc(&v).norm();
+            // Both unit vectors of a simple root (the open chain's blocks are distinct), so
+            // they agree to rounding over the root's separation; 1e-9 is generous.
+            assert!((overlap - 1.0).abs() < 1e-9, "root {j}: overlap {overlap}");
+        }
+        assert!(right_vector(&a, C64::new(f64::NAN, 0.0)).is_err());
     }
 
     #[test]

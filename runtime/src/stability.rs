@@ -2,11 +2,16 @@
 //! cars: the undisturbed motion is asymptotically stable while every root has a negative real
 //! part; `h_max` is the reserve of stability).
 //!
-//! After [`critical_speed`] ran: `h_max` has been sampled on a uniform grid over the range,
-//! every change of stability between neighbouring samples has been bracketed and refined by
-//! Brent's method to the relative tolerance asked for, and each crossing carries its critical
-//! root (the root of largest real part there), its frequency, its wavelength `V / f` and its
-//! mode. `h_max` is a maximum over all roots, so the result does not depend on the order in
+//! After [`critical_speed`] ran: `h_max` has been sampled (eigenvalues only) on a uniform
+//! grid over the range, and wherever the trend of the neighbouring samples predicts a crossing
+//! between two samples of equal stability the interval has been bisected (at most
+//! [`MAX_BISECTIONS`] times; the test is exact for an `h_max` concave or convex over four
+//! neighbouring samples, see `trend_predicts_crossing`); every change of stability between
+//! neighbouring samples has been bracketed and refined by Brent's method to the relative
+//! tolerance asked for, and each crossing carries its critical root (the root of largest real
+//! part there, from the eigenvalues of Brent's last evaluation), its frequency, its wavelength
+//! `V / f` and its mode (one inverse iteration for that root, not the whole eigenvector
+//! matrix). `h_max` is a maximum over all roots, so the result does not depend on the order in
 //! which the eigen-solver returns them. "Unstable" means `h_max > neutral_tol`: marginally
 //! stable systems (undamped gyroscopic ones, rigid-body zero roots) count as stable and do not
 //! produce spurious crossings from rounding noise.
@@ -15,7 +20,9 @@ use std::fmt;
 
 use serde::Serialize;
 
-use crate::eigen::{AnalysisError, Mode, Vectors, eig_linear, eigen_report};
+use crate::eigen::{
+    AnalysisError, C64, Mode, Root, Vectors, eig_linear, eigen_report, first_order, right_vector, root_order,
+};
 use crate::model::{Linear, LinearExt, LinearMatrices};
 
 /// Scan range of the forward speed when none is given, m/s: from walking pace to beyond
@@ -27,12 +34,15 @@ pub const DEFAULT_SPEED_RANGE: (f64, f64) = (1.0, 150.0);
 pub struct CriticalOptions {
     /// Scan range (lo, hi); `None`: [`DEFAULT_SPEED_RANGE`] for the speed.
     pub range: Option<(f64, f64)>,
-    /// Number of grid points including both ends (at least 2; default 50, a step of 3 m/s
-    /// over the default range). Two crossings closer than one grid step can be missed: raise
-    /// this for models with narrow unstable windows.
+    /// Number of points of the uniform grid, both ends included (at least 2; default 16, a
+    /// step of 10 m/s over the default range). Intervals where the trend of `h_max` from
+    /// the neighbouring intervals predicts a crossing are bisected up to [`MAX_BISECTIONS`]
+    /// times (see the module docs). An unstable window narrower than a grid step that the
+    /// trend does not announce (its root is not the rightmost at the neighbouring samples)
+    /// can still be missed: raise this for models with narrow unstable windows.
     pub samples: usize,
     /// Relative tolerance of each crossing (Brent's method stops when the bracket is narrower
-    /// than `rel_tol · |V|`).
+    /// than `rel_tol · |V|`; default 1e-6, the issue's bar).
     pub rel_tol: f64,
     /// `h_max` at or below this (1/s) counts as stable.
     pub neutral_tol: f64,
@@ -40,7 +50,7 @@ pub struct CriticalOptions {
 
 impl Default for CriticalOptions {
     fn default() -> Self {
-        CriticalOptions { range: None, samples: 50, rel_tol: 1e-9, neutral_tol: 1e-9 }
+        CriticalOptions { range: None, samples: 16, rel_tol: 1e-6, neutral_tol: 1e-9 }
     }
 }
 
@@ -148,6 +158,84 @@ pub fn critical_value<T: Linear + ?Sized>(
     result
 }
 
+/// One evaluated value of the scanned parameter: `h_max − neutral_tol` and the eigenvalues.
+struct Sample {
+    v: f64,
+    excess: f64,
+    values: Vec<C64>,
+}
+
+impl Sample {
+    fn unstable(&self) -> bool {
+        self.excess > 0.0
+    }
+}
+
+/// A coarse-grid interval is bisected at most this many times where the trend predicts a
+/// crossing inside it (to 1/8 of the grid step).
+pub const MAX_BISECTIONS: i32 = 3;
+
+/// Eigenvalues (no vectors) at each of `speeds`: the model is evaluated in order (it is
+/// `&mut`, not `Sync`); the eigenvalue problems, the expensive part, run on all cores.
+fn evaluate<T: Linear + ?Sized>(
+    model: &mut T,
+    p: usize,
+    speeds: &[f64],
+    neutral_tol: f64,
+) -> Result<Vec<Sample>, AnalysisError> {
+    let matrices: Vec<LinearMatrices> = speeds
+        .iter()
+        .map(|&v| {
+            model.set_param(p, v);
+            model.linear()
+        })
+        .collect();
+    let spectra = parallel_map(&matrices, |lin| eig_linear(lin, Vectors::None));
+    speeds
+        .iter()
+        .zip(spectra)
+        .map(|(&v, e)| {
+            let e = e.map_err(|err| err.at_speed(v))?;
+            Ok(Sample { v, excess: e.h_max() - neutral_tol, values: e.values })
+        })
+        .collect()
+}
+
+/// Whether the trend of the neighbouring intervals predicts a crossing inside interval k
+/// (samples k, k+1 of equal stability). L continues the line through samples k−1, k and R
+/// the line through k+1, k+2 into the interval. Where h is concave over the four samples
+/// (a root's real part rising to a peak and falling again) the chords' continuations lie
+/// above it, h ≤ min(L, R); where it is convex (a kink of the maximum, two roots exchanging
+/// the lead) they lie below, h ≥ max(L, R). So between two stable samples a bump through zero
+/// is possible only if min(L, R) > 0 somewhere in the interval, and between two unstable ones
+/// a dip only if max(L, R) ≤ 0; both envelopes are piecewise linear, so testing the ends and
+/// the intersection of L and R suffices. At the ends of the range one line is all there is.
+fn trend_predicts_crossing(s: &[Sample], k: usize) -> bool {
+    let (a, b) = (&s[k], &s[k + 1]);
+    let slope = |i: usize| (s[i + 1].excess - s[i].excess) / (s[i + 1].v - s[i].v);
+    let left = (k >= 1).then(|| slope(k - 1));
+    let right = (k + 2 < s.len()).then(|| slope(k + 1));
+    let stable = !a.unstable();
+    let envelope = |v: f64| {
+        let l = left.map(|m| a.excess + m * (v - a.v));
+        let r = right.map(|m| b.excess + m * (v - b.v));
+        match (l, r) {
+            (Some(x), Some(y)) => Some(if stable { x.min(y) } else { x.max(y) }),
+            (x, None) | (None, x) => x,
+        }
+    };
+    let mut probes = vec![a.v, b.v];
+    if let (Some(ml), Some(mr)) = (left, right)
+        && ml != mr
+    {
+        let cross = (b.excess - a.excess + ml * a.v - mr * b.v) / (ml - mr);
+        if cross > a.v && cross < b.v {
+            probes.push(cross);
+        }
+    }
+    probes.into_iter().filter_map(envelope).any(|e| if stable { e > 0.0 } else { e <= 0.0 })
+}
+
 fn scan<T: Linear + ?Sized>(
     model: &mut T,
     p: usize,
@@ -157,42 +245,54 @@ fn scan<T: Linear + ?Sized>(
 ) -> Result<Critical, AnalysisError> {
     let n = opts.samples;
     let grid: Vec<f64> = (0..n).map(|k| lo + (hi - lo) * k as f64 / (n - 1) as f64).collect();
-    // The model is evaluated in order (it is `&mut`, not `Sync`); the eigenvalue problems,
-    // the expensive part, run on all cores.
-    let matrices: Vec<LinearMatrices> = grid
-        .iter()
-        .map(|&v| {
-            model.set_param(p, v);
-            model.linear()
-        })
-        .collect();
-    let margins = parallel_map(&matrices, stability_margin);
-    let mut values = Vec::with_capacity(n);
-    for (h, v) in margins.into_iter().zip(&grid) {
-        values.push(h.map_err(|e| e.at_speed(*v))? - opts.neutral_tol);
-    }
-    let mut excess = |v: f64| -> Result<f64, AnalysisError> {
-        model.set_param(p, v);
-        Ok(stability_margin(&model.linear()).map_err(|e| e.at_speed(v))? - opts.neutral_tol)
-    };
-    let mut brackets = Vec::new();
-    for k in 1..n {
-        let (a, b) = (values[k - 1] > 0.0, values[k] > 0.0);
-        if a != b {
-            brackets.push((k, if b { CrossingKind::Loss } else { CrossingKind::Regain }));
+    let mut samples = evaluate(model, p, &grid, opts.neutral_tol)?;
+    // Bisect the intervals the trend flags, a round at a time (each round's eigenvalue
+    // problems in parallel), until none is flagged or they reach 1/8 of the grid step.
+    let min_width = (hi - lo) / (n - 1) as f64 / 2f64.powi(MAX_BISECTIONS) * (1.0 + 1e-9);
+    loop {
+        let midpoints: Vec<f64> = (0..samples.len() - 1)
+            .filter(|&k| {
+                samples[k].unstable() == samples[k + 1].unstable()
+                    && samples[k + 1].v - samples[k].v > min_width
+                    && trend_predicts_crossing(&samples, k)
+            })
+            .map(|k| 0.5 * (samples[k].v + samples[k + 1].v))
+            .collect();
+        if midpoints.is_empty() {
+            break;
         }
-    }
-    let mut located = Vec::with_capacity(brackets.len());
-    for (k, kind) in brackets {
-        let v = brent(&mut excess, grid[k - 1], grid[k], values[k - 1], values[k], opts.rel_tol)?;
-        located.push((v, kind));
+        samples.extend(evaluate(model, p, &midpoints, opts.neutral_tol)?);
+        samples.sort_by(|a, b| a.v.total_cmp(&b.v));
     }
 
-    let mut crossings = Vec::with_capacity(located.len());
-    for (v, kind) in located {
+    let mut crossings = Vec::new();
+    for k in 1..samples.len() {
+        let (a, b) = (&samples[k - 1], &samples[k]);
+        if a.unstable() == b.unstable() {
+            continue;
+        }
+        let kind = if b.unstable() { CrossingKind::Loss } else { CrossingKind::Regain };
+        // Brent's last evaluation is usually the point it returns: keep its eigenvalues.
+        let mut last: Option<(f64, Vec<C64>)> = None;
+        let mut excess = |v: f64| -> Result<f64, AnalysisError> {
+            model.set_param(p, v);
+            let e = eig_linear(&model.linear(), Vectors::None).map_err(|e| e.at_speed(v))?;
+            let h = e.h_max() - opts.neutral_tol;
+            last = Some((v, e.values));
+            Ok(h)
+        };
+        let v = brent(&mut excess, a.v, b.v, a.excess, b.excess, opts.rel_tol)?;
+        let values = match last {
+            Some((at, values)) if at == v => values,
+            _ if v == a.v => a.values.clone(),
+            _ if v == b.v => b.values.clone(),
+            _ => {
+                model.set_param(p, v);
+                eig_linear(&model.linear(), Vectors::None).map_err(|e| e.at_speed(v))?.values
+            }
+        };
         model.set_param(p, v);
-        let report = eigen_report(&model.linear(), &model.coord_names(), model.speed())?;
-        let root = report.eigenvalues.first().expect("a model with coordinates has roots").clone();
+        let root = critical_root(model, &values)?;
         let wavelength_m = (model.speed_index().is_some() && root.freq_hz > 0.0).then(|| model.speed() / root.freq_hz);
         crossings.push(Crossing {
             speed: v,
@@ -204,11 +304,10 @@ fn scan<T: Linear + ?Sized>(
             mode: root.mode,
         });
     }
-    let unstable_at_start = values[0] > 0.0;
+    let unstable_at_start = samples[0].unstable();
     let (critical_speed, frequency_hz, wavelength_m, mode) = if unstable_at_start {
         model.set_param(p, lo);
-        let report = eigen_report(&model.linear(), &model.coord_names(), model.speed())?;
-        let root = report.eigenvalues[0].clone();
+        let root = critical_root(model, &samples[0].values)?;
         let wl = (model.speed_index().is_some() && root.freq_hz > 0.0).then(|| model.speed() / root.freq_hz);
         (Some(lo), Some(root.freq_hz), wl, Some(root.mode))
     } else if let Some(c) = crossings.iter().find(|c| c.kind == CrossingKind::Loss) {
@@ -228,6 +327,25 @@ fn scan<T: Linear + ?Sized>(
         mode,
         crossings,
     })
+}
+
+/// The critical root among `values` (the model's eigenvalues at its current parameters): the
+/// first in root order (largest real part, then larger imaginary part), with its mode from one
+/// inverse iteration ([`right_vector`]); should that fail its residual check (a nearly
+/// defective root), from the full eigen-analysis.
+fn critical_root<T: Linear + ?Sized>(model: &T, values: &[C64]) -> Result<Root, AnalysisError> {
+    let speed = model.speed();
+    let lin = model.linear();
+    let lambda = *values.iter().min_by(|a, b| root_order(a, b)).expect("a model with coordinates has roots");
+    let coords = model.coord_names();
+    let n = coords.len();
+    match first_order(&lin).and_then(|a| right_vector(&a, lambda)) {
+        Ok(x) => Ok(Root::new(lambda, Mode::from_vector(&x.as_slice()[..n], &coords))),
+        Err(_) => {
+            let report = eigen_report(&lin, &coords, speed)?;
+            Ok(report.eigenvalues.into_iter().next().expect("a model with coordinates has roots"))
+        }
+    }
 }
 
 /// `f` over `items` on up to `available_parallelism()` scoped threads, in order.
@@ -377,6 +495,12 @@ mod tests {
         (a - b).abs() / b.abs()
     }
 
+    /// The default scan refined to 1e-9 relative: the default 1e-6 bracket would put the
+    /// located value anywhere within 1e-6 of the root, at the very bar these tests check.
+    fn tight() -> CriticalOptions {
+        CriticalOptions { rel_tol: 1e-9, ..CriticalOptions::default() }
+    }
+
     #[test]
     fn suspended_wheelset_with_equal_partial_frequencies_critical_speed_independent_of_creep() {
         // Seed 2 eq. 5-6: with ky/m = kx b²/J the Lyapunov function
@@ -392,10 +516,9 @@ mod tests {
         let v_cr = (tau * d * r0 / gamma).sqrt();
         for f in [6.0e5, 2.0e6, 6.0e6] {
             let mut w = base.clone().with("kx", kx).with("f", f);
-            let opts = CriticalOptions::default();
-            let c = critical_speed(&mut w, &opts).unwrap();
+            let c = critical_speed(&mut w, &tight()).unwrap();
             let found = c.critical_speed.expect("unstable within 1..150 m/s");
-            // Brent refines to 1e-9 relative; the 1e-6 of the issue is the acceptance bar.
+            // Refined to 1e-9 relative (`tight`); the 1e-6 of the issue is the acceptance bar.
             assert!(rel(found, v_cr) < 1e-6, "f = {f}: {found} vs {v_cr}");
             assert!(!c.unstable_at_start);
             assert_eq!(c.crossings.len(), 1);
@@ -439,7 +562,7 @@ mod tests {
         // z̈ + i g ż − k z = 0, λ = (−ig ± sqrt(4k − g²))/2: purely imaginary iff g² > 4k.
         let k: f64 = 2.25;
         let mut sys = HandModel::gyroscopic_example(1.0, k);
-        let opts = CriticalOptions { range: Some((0.5, 6.0)), ..CriticalOptions::default() };
+        let opts = CriticalOptions { range: Some((0.5, 6.0)), ..tight() };
         let c = critical_speed(&mut sys, &opts).unwrap();
         assert!(c.unstable_at_start);
         assert_eq!(c.crossings.len(), 1);
@@ -456,7 +579,7 @@ mod tests {
         // flutter (Re λ > 0) as soon as e > |k1 − k2|/2.
         let mut sys = HandModel::circulatory_example(1.0, 2.0, 0.0, 0.0);
         let p = sys.param_index("e").unwrap();
-        let opts = CriticalOptions { range: Some((0.0, 2.0)), ..CriticalOptions::default() };
+        let opts = CriticalOptions { range: Some((0.0, 2.0)), ..tight() };
         let c = critical_value(&mut sys, p, &opts).unwrap();
         assert!(!c.unstable_at_start);
         assert!(rel(c.critical_speed.unwrap(), 0.5) < 1e-6, "{:?}", c.critical_speed);
@@ -476,7 +599,7 @@ mod tests {
         let (a, cp, m, g, l): (f64, f64, f64, f64, f64) = (0.01, 0.02, 1.0, 9.81, 0.05);
         let omega_c = 2.0 * (a * m * g * l).sqrt() / cp;
         let mut top = HandModel::inverted_top(a, cp, 1.0, m, g, l);
-        let opts = CriticalOptions { range: Some((1.0, 50.0)), ..CriticalOptions::default() };
+        let opts = CriticalOptions { range: Some((1.0, 50.0)), ..tight() };
         let c = critical_speed(&mut top, &opts).unwrap();
         assert!(c.unstable_at_start);
         assert_eq!(c.crossings.len(), 1);
@@ -507,7 +630,7 @@ mod tests {
         // critical speed of its blocks, and regains it never. Scanned independently (the
         // 24th-order chain against six 4th-order blocks), both refined to 1e-9.
         let mut chain = HandModel::wheelset_chain(6, false);
-        let opts = CriticalOptions::default();
+        let opts = tight();
         let whole = critical_speed(&mut chain, &opts).unwrap();
         let mut lowest = f64::INFINITY;
         for mu in crate::eigen::tests::laplacian_eigenvalues(6, false) {
@@ -518,6 +641,111 @@ mod tests {
         }
         let found = whole.critical_speed.expect("the chain is unstable below 150 m/s");
         assert!(rel(found, lowest) < 1e-6, "chain {found} vs blocks {lowest}");
+    }
+
+    /// `q̈ + c(V) q̇ + ω² q = 0` with `c(V) = sign · (k (V − V0)² − ε)`: while `c² < 4ω²` the
+    /// roots are `−c/2 ± i sqrt(ω² − c²/4)`, so `h_max = −c/2`, a parabola in V through zero at
+    /// `V0 ± sqrt(ε/k)`. sign = +1: an unstable window (a concave bump of h_max), −1: a stable
+    /// one (a convex dip).
+    #[derive(Clone, Debug)]
+    struct Window {
+        v: f64,
+        sign: f64,
+    }
+    const WINDOW_K: f64 = 0.01;
+    const WINDOW_EPS: f64 = 0.09;
+    const WINDOW_V0: f64 = 76.0;
+    impl Model for Window {
+        fn name(&self) -> &str {
+            "window"
+        }
+        fn n_coords(&self) -> usize {
+            1
+        }
+        fn coord_name(&self, _: usize) -> &str {
+            "q"
+        }
+        fn coord_unit(&self, _: usize) -> &str {
+            "m"
+        }
+        fn n_params(&self) -> usize {
+            1
+        }
+        fn param_name(&self, _: usize) -> &str {
+            "V"
+        }
+        fn param_unit(&self, _: usize) -> &str {
+            "m/s"
+        }
+        fn param(&self, _: usize) -> f64 {
+            self.v
+        }
+        fn set_param(&mut self, _: usize, v: f64) {
+            self.v = v;
+        }
+        fn speed_index(&self) -> Option<usize> {
+            Some(0)
+        }
+    }
+    impl Linear for Window {
+        fn linear_into(&self, m: &mut [f64], b: &mut [f64], c: &mut [f64]) {
+            let x = self.v - WINDOW_V0;
+            m[0] = 1.0;
+            b[0] = self.sign * (WINDOW_K * x * x - WINDOW_EPS);
+            c[0] = 100.0;
+        }
+        fn linear_param_derivative_into(&self, _: usize, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+            dm[0] = 0.0;
+            db[0] = self.sign * 2.0 * WINDOW_K * (self.v - WINDOW_V0);
+            dc[0] = 0.0;
+        }
+    }
+
+    #[test]
+    fn a_window_narrower_than_the_grid_step_is_found_from_the_trend() {
+        // Grid 1..151 in 16 points, step 10: samples at 71 and 81, the window is
+        // V0 ± sqrt(ε/k) = 76 ± 3 = 73..79, so no sample lies inside it. At x = V − V0 = ±5,
+        // ±15: h = −c/2 = ∓(25k − ε)/2, ∓(225k − ε)/2, the same sign on both sides of the
+        // window; the chords through x = −15, −5 and 5, 15 have slopes ±10k and meet at x = 0
+        // at ±(ε/2 + 37.5k): the trend test flags the interval, its midpoint x = 0 lies inside
+        // the window (h = ±ε/2), and Brent locates both ends. |c| ≤ k·75² + ε ≈ 56 over the
+        // range keeps c² < 4ω² = 400 only near V0, but outside the roots are real and negative
+        // (sign +1) or both positive (sign −1), so h has no other zero.
+        let half = (WINDOW_EPS / WINDOW_K).sqrt();
+        let opts = CriticalOptions { range: Some((1.0, 151.0)), ..tight() };
+        let mut bump = Window { v: 30.0, sign: 1.0 };
+        let c = critical_speed(&mut bump, &opts).unwrap();
+        let kinds: Vec<CrossingKind> = c.crossings.iter().map(|x| x.kind).collect();
+        assert_eq!(kinds, [CrossingKind::Loss, CrossingKind::Regain], "{c}");
+        // Refined to 1e-9; the neutral tolerance 1e-9 on a slope k·3 = 0.03 1/s per m/s
+        // shifts each end by 3e-8 m/s, 4e-10 relative.
+        assert!(rel(c.crossings[0].speed, WINDOW_V0 - half) < 1e-8, "{c}");
+        assert!(rel(c.crossings[1].speed, WINDOW_V0 + half) < 1e-8, "{c}");
+        assert!(!c.unstable_at_start && rel(c.critical_speed.unwrap(), WINDOW_V0 - half) < 1e-8);
+        // At each end the root is ±iω: 10 rad/s, 1.5915 Hz; the mode is q alone.
+        assert!(rel(c.crossings[0].frequency_hz, 10.0 / (2.0 * PI)) < 1e-9);
+        assert_eq!(c.crossings[0].mode.dominant, ["q"]);
+        assert_eq!(bump.v, 30.0, "speed restored");
+
+        let mut dip = Window { v: 30.0, sign: -1.0 };
+        let c = critical_speed(&mut dip, &opts).unwrap();
+        let kinds: Vec<CrossingKind> = c.crossings.iter().map(|x| x.kind).collect();
+        assert!(c.unstable_at_start);
+        assert_eq!(kinds, [CrossingKind::Regain, CrossingKind::Loss], "{c}");
+        assert!(rel(c.crossings[0].speed, WINDOW_V0 - half) < 1e-8, "{c}");
+        assert!(rel(c.crossings[1].speed, WINDOW_V0 + half) < 1e-8, "{c}");
+    }
+
+    #[test]
+    fn default_tolerance_meets_the_issue_bar_with_few_evaluations() {
+        // The default rel_tol 1e-6 bounds the bracket, and so the error, by 1e-6·V_cr
+        // (suspended wheelset, V_cr = sqrt(τ d r0/γ) as in the first test).
+        let kx = 1.0e6 * 800.0 / 1500.0;
+        let v_cr = (2.0 * 1.0e6 / 1500.0 * 0.75 * 0.45 / 0.05f64).sqrt();
+        let mut w = HandModel::suspended_wheelset().with("kx", kx);
+        let c = critical_speed(&mut w, &CriticalOptions::default()).unwrap();
+        assert!(rel(c.critical_speed.unwrap(), v_cr) <= 1e-6, "{c}");
+        assert_eq!(c.samples, 16);
     }
 
     #[test]
