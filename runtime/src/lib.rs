@@ -1,6 +1,8 @@
 //! rail-runtime: what a derived model runs on.
 //!
 //! - [`model`]: the traits generated and interpreted models implement.
+//! - [`chebyshev`]: Chebyshev (Remez) linearisation and the algebraic limit-cycle amplitude.
+//! - [`reduce`]: order reduction by modal truncation, projecting the nonlinear equations.
 //! - [`eigen`]: eigen-analysis of the linear equations (first-order form, balanced QR).
 //! - [`stability`]: stability margin and critical speed.
 //! - [`locus`]: root loci over speed with mode tracking, CSV and SVG.
@@ -14,6 +16,7 @@
 //! - [`integrate`]: DOPRI5 and Radau IIA integration with dense output and events.
 //! - [`reference`]: hand-assembled linear models from the seeds (test and bench oracles).
 
+pub mod chebyshev;
 pub mod eigen;
 pub mod elementary;
 pub mod first_order;
@@ -21,6 +24,7 @@ pub mod integrate;
 pub mod locus;
 pub mod lyapunov;
 pub mod model;
+pub mod reduce;
 pub mod reference;
 pub mod sensitivity;
 pub mod shift;
