@@ -249,7 +249,7 @@ impl WheelsetEntry {
     }
 }
 
-/// `input NAME = KIND SIGNAL`; `kind` is the word as written (`lateral`).
+/// `input NAME = KIND SIGNAL`; `kind` is the word as written (`lateral`, `load`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct InputDecl {
     pub name: Ident,

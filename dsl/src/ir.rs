@@ -388,16 +388,20 @@ pub struct Wheelset {
     /// Nominal rolling radius, r0.
     pub radius: Expr,
     pub profile: Profile,
-    /// Normal load per wheel, N (needed by Kalker and the nonlinear laws).
+    /// Normal load per wheel, N: the vertical wheel load (needed by Kalker and the nonlinear
+    /// laws, by `gravitational_stiffness on` and by `load` inputs; validation guarantees it is
+    /// there in those cases).
     pub normal_load: Option<Expr>,
     pub creep: CreepLaw,
     /// Include spin creepage (the f23/f33 terms). Default false.
     pub spin_creep: bool,
-    /// Include the gravitational stiffness of the conical contact. Default false.
+    /// Include the normal forces of the contacts (their lateral and longitudinal components
+    /// give the gravitational stiffness). Default false.
     pub gravitational_stiffness: bool,
 }
 
-/// A time signal entering the model.
+/// A signal along the track entering the model, a function of the distance travelled x.
+/// Its value has the dimension its [`InputKind`] gives (m for `Lateral`, 1 for `Load`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Signal {
@@ -410,8 +414,13 @@ pub enum Signal {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InputKind {
-    /// Lateral track irregularity: the rails' lateral offset at distance x.
+    /// Lateral track irregularity: the rails' lateral offset at distance x (m).
     Lateral,
+    /// Relative variation of the normal load (dimensionless): every wheelset's wheel load is
+    /// `N(t) = N0 (1 + Σ signal(x))`, N0 its `load`, x the distance travelled at the wheelset.
+    /// Validation guarantees every wheelset has a `load` when the model has a load input, and a
+    /// sine's amplitude has |a| < 1 (samples > −1), so N(t) stays positive.
+    Load,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

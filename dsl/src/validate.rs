@@ -100,6 +100,9 @@ struct Validator<'a, 'r> {
 }
 
 const FUNCTIONS: [&str; 7] = ["sin", "cos", "tan", "sqrt", "exp", "ln", "abs"];
+/// The input kinds (`input NAME = KIND SIGNAL`).
+const INPUT_KINDS: [&str; 2] = ["lateral", "load"];
+
 const CREEP_LAWS: [&str; 7] =
     ["linear", "kalker", "dry_friction", "saturating", "polach", "shen_hedrick_elkins", "vermeulen_johnson"];
 
@@ -325,6 +328,21 @@ impl Validator<'_, '_> {
                     }
                 }
                 _ => {}
+            }
+        }
+
+        // A load input modulates every wheelset's `load`, so each one needs it.
+        if let Some(k) = inputs.iter().position(|i: &ir::Input| i.kind == ir::InputKind::Load) {
+            let name = inputs[k].name.clone();
+            if wheelsets.is_empty() {
+                self.error(input_spans[k], format!("load input `{name}` has no wheelset to act on")).help =
+                    Some("a load input varies the `load` of the model's wheelsets".into());
+            }
+            for (ws, &span) in wheelsets.iter().zip(&wheelset_spans) {
+                if ws.normal_load.is_none() {
+                    self.error(span, format!("this wheelset has no `load` for the load input `{name}` to vary"))
+                        .help = Some("add `load 60 kN` (the vertical load per wheel) to the wheelset".into());
+                }
             }
         }
 
@@ -1293,6 +1311,12 @@ impl Validator<'_, '_> {
             self.error(span, format!("creep law `{}` needs the normal load: add `load 60 kN` (per wheel)", law.name));
             ok = false;
         }
+        if grav && !seen.contains_key("load") {
+            let at = seen.get("gravitational_stiffness").copied().unwrap_or(w.body.span);
+            self.error(at, "`gravitational_stiffness on` needs the normal load of a wheel").help =
+                Some("add `load 60 kN` (the vertical load per wheel) to this wheelset".into());
+            ok = false;
+        }
         if !ok {
             return None;
         }
@@ -1443,18 +1467,38 @@ impl Validator<'_, '_> {
     // ---- inputs, mirror ----------------------------------------------------------------------
 
     fn input(&mut self, i: &ast::InputDecl) -> Option<ir::Input> {
-        if i.kind.name != "lateral" {
-            self.error(i.kind.span, format!("unknown input kind `{}`", i.kind.name)).help =
-                Some("the input kinds are: lateral".into());
-            return None;
-        }
+        // The value's dimension: the lateral offset is a length, the load variation relative.
+        let (kind, value_dim) = match i.kind.name.as_str() {
+            "lateral" => (ir::InputKind::Lateral, Dim::LENGTH),
+            "load" => (ir::InputKind::Load, Dim::NONE),
+            _ => {
+                let mut d = Diagnostic::error(i.kind.span, format!("unknown input kind `{}`", i.kind.name));
+                d = match closest(&i.kind.name, INPUT_KINDS) {
+                    Some(s) => d.with_help(format!("did you mean `{s}`?")),
+                    None => d.with_help(format!("the input kinds are: {}", INPUT_KINDS.join(", "))),
+                };
+                self.diags.push(d);
+                return None;
+            }
+        };
         let signal = match &i.signal {
             ast::Signal::Sine(args, span) => {
-                let spec = [("amplitude", Dim::LENGTH, true), ("wavelength", Dim::LENGTH, true)];
+                let spec = [("amplitude", value_dim, true), ("wavelength", Dim::LENGTH, true)];
                 let got = self.named_args(args, &spec, "`sine`", *span)?;
                 let (amplitude, wavelength) = (got[0].clone()?, got[1].clone()?);
-                if wavelength.eval_params(&self.param_values()) <= 0.0 {
+                let values = self.param_values();
+                if wavelength.eval_params(&values) <= 0.0 {
                     self.error(*span, "the wavelength must be positive");
+                    return None;
+                }
+                let a = amplitude.eval_params(&values);
+                if kind == ir::InputKind::Load && (a.is_nan() || a.abs() >= 1.0) {
+                    let at = args.iter().find(|x| x.name.as_ref().is_some_and(|n| n.name == "amplitude"));
+                    self.error(
+                        at.map_or(*span, |x| x.value.span),
+                        format!("the relative load amplitude must be less than 1 in magnitude, it is {a}"),
+                    )
+                    .help = Some("N(t) = N0 (1 + a sin(2π x/L)) must stay positive: the wheel would lift".into());
                     return None;
                 }
                 ir::Signal::Sine { amplitude, wavelength }
@@ -1465,10 +1509,20 @@ impl Validator<'_, '_> {
                     self.error(path.span, format!("the distances in `{}` must increase strictly", path.value));
                     return None;
                 }
+                if kind == ir::InputKind::Load
+                    && let Some(&(x, v)) = samples.iter().find(|s| s.1.is_nan() || s.1 <= -1.0)
+                {
+                    self.error(
+                        path.span,
+                        format!("the relative load variation in `{}` is {v} at x = {x} m; it must be above -1", path.value),
+                    )
+                    .help = Some("the samples are relative: N(t) = N0 (1 + value(x)) must stay positive".into());
+                    return None;
+                }
                 ir::Signal::Samples { path: path.value.clone(), samples }
             }
         };
-        Some(ir::Input { name: i.name.name.clone(), kind: ir::InputKind::Lateral, signal })
+        Some(ir::Input { name: i.name.name.clone(), kind, signal })
     }
 
     fn mirror_coord(&mut self, id: &ast::Ident) -> Option<ir::CoordId> {

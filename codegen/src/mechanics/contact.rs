@@ -38,6 +38,7 @@ use rail_dsl::ir;
 use super::creep::{self, CreepForces, Creepages};
 use super::energies::PiecewiseLinear;
 use super::kinematics::{self as kin, BodyKin, Ctx, M3, V3};
+use super::normal::{self, NormalContact};
 use crate::sym::{ExprId, VarId};
 
 /// One wheel's contact.
@@ -48,6 +49,8 @@ pub struct WheelContact {
     pub velocity: V3,
     pub creepages: Creepages,
     pub forces: CreepForces,
+    /// Contact point and normal force (with `gravitational_stiffness on`).
+    pub normal: Option<NormalContact>,
 }
 
 /// The contacts of one wheelset.
@@ -59,8 +62,20 @@ pub struct ContactDetails {
     pub track_offset: VarId,
     /// y_t as a function of time (the inputs), substituted in the equations of motion.
     pub track_signal: ExprId,
+    /// The placeholder for the relative load variation ν under this wheelset (the wheel load
+    /// is `N0 (1 + ν)`; 0 for the linear matrices).
+    pub load_variation: VarId,
+    /// ν as a function of time (the `load` inputs), substituted in the equations of motion.
+    pub load_signal: ExprId,
     /// Left wheel, then right wheel.
     pub wheels: [WheelContact; 2],
+}
+
+impl ContactDetails {
+    /// The input placeholders and their signals: `(y_t, y_t(t))` and `(ν, ν(t))`.
+    pub fn inputs(&self) -> [(VarId, ExprId); 2] {
+        [(self.track_offset, self.track_signal), (self.load_variation, self.load_signal)]
+    }
 }
 
 /// The contact generalised forces, by coordinate, with the y_t placeholders still in them.
@@ -74,18 +89,25 @@ fn span_of(v: &[Span], i: usize) -> Span {
     v.get(i).copied().unwrap_or_default()
 }
 
-/// The lateral track position as a function of time, for a wheelset at longitudinal offset
-/// `x_w`: the sum of the `lateral` inputs at `x = V t + x_w`.
-fn track_signal(ctx: &mut Ctx, speed: ExprId, x_w: ExprId, errors: &mut Vec<Diagnostic>) -> ExprId {
+/// The sum of the inputs of `kind` as a function of time, for a wheelset at longitudinal offset
+/// `x_w`: each signal at the distance travelled `x = V t + x_w` (the lateral track position
+/// y_t for [`ir::InputKind::Lateral`], the relative load variation for [`ir::InputKind::Load`]).
+fn input_signal(
+    ctx: &mut Ctx,
+    kind: ir::InputKind,
+    speed: ExprId,
+    x_w: ExprId,
+    errors: &mut Vec<Diagnostic>,
+) -> ExprId {
     let model = ctx.model;
     let t = ctx.var(ctx.v.time);
     let vt = ctx.a.mul2(speed, t);
     let x = ctx.a.add2(vt, x_w);
     let mut terms = Vec::new();
-    for (i, input) in model.inputs.iter().enumerate() {
-        match (&input.kind, &input.signal) {
-            (ir::InputKind::Lateral, ir::Signal::Sine { amplitude, wavelength }) => {
-                // y_t = a sin(2π x / L)
+    for (i, input) in model.inputs.iter().enumerate().filter(|(_, i)| i.kind == kind) {
+        match &input.signal {
+            ir::Signal::Sine { amplitude, wavelength } => {
+                // a sin(2π x / L)
                 let a = ctx.lower(amplitude);
                 let l = ctx.lower(wavelength);
                 let two_pi = ctx.a.num(2.0 * std::f64::consts::PI);
@@ -94,21 +116,28 @@ fn track_signal(ctx: &mut Ctx, speed: ExprId, x_w: ExprId, errors: &mut Vec<Diag
                 let s = ctx.a.sin(arg);
                 terms.push(ctx.a.mul2(a, s));
             }
-            (ir::InputKind::Lateral, ir::Signal::Samples { path, samples }) => {
-                match PiecewiseLinear::through(samples) {
-                    Some(f) => terms.push(f.value(ctx, x)),
-                    None => errors.push(Diagnostic::error(
-                        span_of(&model.spans.inputs, i),
-                        format!(
-                            "input `{}`: the samples of `{path}` need at least two rows with increasing x",
-                            input.name
-                        ),
-                    )),
-                }
-            }
+            ir::Signal::Samples { path, samples } => match PiecewiseLinear::through(samples) {
+                Some(f) => terms.push(f.value(ctx, x)),
+                None => errors.push(Diagnostic::error(
+                    span_of(&model.spans.inputs, i),
+                    format!(
+                        "input `{}`: the samples of `{path}` need at least two rows with increasing x",
+                        input.name
+                    ),
+                )),
+            },
         }
     }
     ctx.a.add(&terms)
+}
+
+/// A fresh variable named `base`, with `_` appended until the name is free.
+fn placeholder(ctx: &mut Ctx, base: String) -> VarId {
+    let mut name = base;
+    while ctx.a.find_var(&name).is_some() {
+        name.push('_');
+    }
+    ctx.a.var_id(&name)
 }
 
 /// Creepages, creep forces and generalised forces of every wheelset.
@@ -153,10 +182,11 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
                 continue;
             }
         };
-        if ws.gravitational_stiffness {
+        if ws.gravitational_stiffness && ws.normal_load.is_none() {
+            // Validation rejects this; a hand-built IR gets the same message here.
             errors.push(
-                Diagnostic::error(span, "`gravitational_stiffness on` is not supported by the derivation yet")
-                    .with_help("leave it off (the seeds' models leave it out)"),
+                Diagnostic::error(span, "`gravitational_stiffness on` needs the normal load of a wheel")
+                    .with_help("add `load 60 kN` (the vertical load per wheel) to this wheelset"),
             );
             continue;
         }
@@ -178,15 +208,13 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
         let e_long = Ctx::column(&r_ns, 0);
         let e_lat = Ctx::column(&r_ns, 1);
 
-        let yt_name = format!("y_track_{}", body.name);
-        let yt = {
-            let mut name = yt_name;
-            while ctx.a.find_var(&name).is_some() {
-                name.push('_');
-            }
-            ctx.a.var_id(&name)
-        };
+        let e_vert = Ctx::column(&r_ns, 2);
+
+        let yt = placeholder(ctx, format!("y_track_{}", body.name));
         let yt_e = ctx.var(yt);
+        // ν: the relative load variation under this wheelset, N = N0 (1 + ν).
+        let nu = placeholder(ctx, format!("load_variation_{}", body.name));
+        let nu_e = ctx.var(nu);
         let at_rest: Vec<VarId> = ctx.v.q.iter().chain(&ctx.v.qc).chain([&ctx.v.time]).copied().collect();
         let rest = ctx.zero_map(&at_rest);
         let x_w = {
@@ -195,13 +223,20 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
             let xs = ctx.a.subs(s, &rest);
             ctx.a.sub(x, xs)
         };
-        let signal = track_signal(ctx, speed, x_w, &mut errors);
+        let signal = input_signal(ctx, ir::InputKind::Lateral, speed, x_w, &mut errors);
+        let load_signal = input_signal(ctx, ir::InputKind::Load, speed, x_w, &mut errors);
         let y_w = ctx.a.subs(b.position[1], &steady);
         let rel = ctx.a.sub(y_w, yt_e);
         let mrel = ctx.a.neg(rel);
         let r0 = ctx.lower(&ws.radius);
         let d = ctx.lower(&ws.half_gauge);
-        let normal_load = ws.normal_load.as_ref().map(|n| ctx.lower(n));
+        // The wheel load: nominal N0 (the `load`), current N0 (1 + ν).
+        let load = ws.normal_load.as_ref().map(|n| {
+            let nominal = ctx.lower(n);
+            let one = ctx.a.one();
+            let factor = ctx.a.add2(one, nu_e);
+            creep::Load { nominal, current: ctx.a.mul2(nominal, factor) }
+        });
         // Δr for the left wheel at rel, the right wheel at −rel.
         let dr = match &ws.profile {
             ir::Profile::Cone(gamma) => {
@@ -251,12 +286,22 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
             let wn = ctx.dot(omega, normal);
             let phi = ctx.a.mul2(wn, inv_speed);
             let creepages = Creepages { longitudinal: xi_x, lateral: xi_y, spin: phi };
-            let load = normal_load.map(|n| creep::Load { nominal: n, current: n });
             let forces = law.forces(&mut ctx.a, &creepages, load);
             // Virtual power: Q_i = F·∂v_P/∂q̇_i + Mz ∂(ω·n)/∂q̇_i
             let fx = ctx.scale3(forces.longitudinal, e_long);
             let fy = ctx.scale3(forces.lateral, e_lat);
             let force = ctx.add3(fx, fy);
+            // The normal force at its own contact point (module normal): its virtual power
+            // Q_i = F_n·∂v_Pn/∂q̇_i, v_Pn = v_c + ω × ρ_n the material point there.
+            let normal_force = match (ws.gravitational_stiffness, load) {
+                (true, Some(load)) => {
+                    let geometry = normal::WheelGeometry { side: sign, half_gauge: d, rel, radius: r, slope };
+                    let nc = normal::normal_contact(ctx, [e_long, e_lat, e_vert], &geometry, load.current);
+                    let wr = ctx.cross(omega, nc.point);
+                    Some((nc, ctx.add3(vc, wr)))
+                }
+                _ => None,
+            };
             for (i, gen_i) in generalized.iter_mut().enumerate() {
                 let qd = ctx.v.qd[i];
                 let dv = vp.map(|e| ctx.a.diff(e, qd));
@@ -266,16 +311,24 @@ pub fn contacts(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<ContactForces, Vec<Dia
                     let m = ctx.a.mul2(forces.spin_moment, dwn);
                     q = ctx.a.add2(q, m);
                 }
+                if let Some((nc, vpn)) = &normal_force {
+                    let dv = vpn.map(|e| ctx.a.diff(e, qd));
+                    let qn = ctx.dot(nc.force, dv);
+                    q = ctx.a.add2(q, qn);
+                }
                 if !ctx.a.is_zero(q) {
                     gen_i.push(q);
                 }
             }
-            WheelContact { rolling_radius: r, velocity: vp, creepages, forces }
+            let normal = normal_force.map(|(nc, _)| nc);
+            WheelContact { rolling_radius: r, velocity: vp, creepages, forces, normal }
         });
         details.push(ContactDetails {
             wheelset: ir::WheelsetId(w as u32),
             track_offset: yt,
             track_signal: signal,
+            load_variation: nu,
+            load_signal,
             wheels,
         });
     }

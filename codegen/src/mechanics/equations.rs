@@ -7,7 +7,7 @@
 //! - `M_ij = ∂P_i/∂q̇_j = ∂E_i/∂q̈_j` and `h_i = −E_i|_{q̈=0}` (M is never inverted);
 //! - the linear matrices at q = q̇ = q̈ = 0, t = 0, inputs zero:
 //!   `M_ij = ∂E_i/∂q̈_j`, `B_ij = ∂E_i/∂q̇_j`, `C_ij = ∂E_i/∂q_j`. They are read off the
-//!   first-order expansion of `E_i − Σ_j M_ij q̈_j` in (q, q̇, t, y_t) about 0 by jet arithmetic
+//!   first-order expansion of `E_i − Σ_j M_ij q̈_j` in (q, q̇, t, y_t, ν) about 0 by jet arithmetic
 //!   ([`crate::sym::Arena::taylor`]: one pass over the row's graph, no 2n derivatives of the
 //!   full nonlinear row); only if that expansion does not exist at the point are they built
 //!   from derivatives of the parts,
@@ -76,10 +76,11 @@ fn equations_by(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces, expand: 
         cyc.insert(ctx.v.qcd[c], red.cyclic_velocity[c]);
         cyc.insert(ctx.v.qc[c], z);
     }
-    // Inputs: y_t(t) in the equations of motion, 0 in the linear matrices.
+    // Inputs: y_t(t) and the load variation ν(t) in the equations of motion, 0 in the linear
+    // matrices.
     let mut signals: HashMap<VarId, ExprId> = HashMap::new();
     for d in &contacts.details {
-        signals.insert(d.track_offset, d.track_signal);
+        signals.extend(d.inputs());
     }
 
     let r = red.routhian;
@@ -139,7 +140,7 @@ fn equations_by(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces, expand: 
     // exist at the point (a model dividing by a coordinate), differentiate the parts instead.
     let mut state: Vec<VarId> = q.iter().chain(&qd).copied().collect();
     state.push(time);
-    state.extend(contacts.details.iter().map(|d| d.track_offset));
+    state.extend(contacts.details.iter().flat_map(|d| d.inputs().map(|(v, _)| v)));
     let expanded: Option<Vec<ExprId>> =
         if expand { rest_lin.iter().map(|&e| ctx.a.taylor(e, &state, 1).ok()).collect() } else { None };
     let (b_raw, c_raw, residual) = match expanded {
@@ -148,7 +149,7 @@ fn equations_by(ctx: &mut Ctx, red: &Reduced, contacts: &ContactForces, expand: 
     };
     let mut at_zero: Vec<VarId> = q.iter().chain(&qd).chain(&qdd).copied().collect();
     at_zero.push(time);
-    at_zero.extend(contacts.details.iter().map(|d| d.track_offset));
+    at_zero.extend(contacts.details.iter().flat_map(|d| d.inputs().map(|(v, _)| v)));
     let zero = ctx.zero_map(&at_zero);
     let mut all = mass.clone();
     all.extend_from_slice(&b_raw);
