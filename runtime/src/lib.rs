@@ -13,6 +13,7 @@
 //! - [`elementary`]: sign, relu, heaviside and tables, as every backend evaluates them.
 //! - [`tape`]: the interpreted tape and [`tape::TapeModel`].
 //! - [`first_order`]: the first-order right-hand side `ẋ = (q̇, M⁻¹h)` (LU, no allocation).
+//! - [`floquet`]: monodromy matrix, Floquet multipliers and the critical speed of periodic systems.
 //! - [`integrate`]: DOPRI5 and Radau IIA integration with dense output and events.
 //! - [`reference`]: hand-assembled linear models from the seeds (test and bench oracles).
 
@@ -20,6 +21,7 @@ pub mod chebyshev;
 pub mod eigen;
 pub mod elementary;
 pub mod first_order;
+pub mod floquet;
 pub mod integrate;
 pub mod locus;
 pub mod lyapunov;
