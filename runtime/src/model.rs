@@ -24,6 +24,11 @@ pub trait Model {
     fn set_param(&mut self, i: usize, value: f64);
     /// Index of the forward-speed parameter, if the model has one.
     fn speed_index(&self) -> Option<usize>;
+    /// Optimisation bounds `(lo, hi)` of parameter `i`, SI (`param NAME = .. in LO .. HI`).
+    fn param_bounds(&self, i: usize) -> Option<(f64, f64)> {
+        let _ = i;
+        None
+    }
 
     fn param_index(&self, name: &str) -> Option<usize> {
         (0..self.n_params()).find(|&i| self.param_name(i) == name)

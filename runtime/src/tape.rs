@@ -487,6 +487,9 @@ impl Model for TapeModel {
     fn speed_index(&self) -> Option<usize> {
         self.info.speed
     }
+    fn param_bounds(&self, i: usize) -> Option<(f64, f64)> {
+        self.info.params[i].bounds
+    }
 }
 
 impl SecondOrder for TapeModel {
