@@ -40,6 +40,8 @@ enum Command {
     Lyapunov(cmd::lyapunov::Args),
     /// Integrate the nonlinear equations of motion from initial displacements (CSV, SVG, JSON).
     Simulate(cmd::simulate::Args),
+    /// Floquet multipliers of a model with periodic (load) inputs; the periodic critical speed.
+    Floquet(cmd::floquet::Args),
     /// Emit the generated Rust module of a model (what build.rs writes).
     Gen(cmd::r#gen::Args),
 }
@@ -57,6 +59,7 @@ fn main() -> ExitCode {
         Command::Subsystems(args) => cmd::subsystems::run(args),
         Command::Lyapunov(args) => cmd::lyapunov::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Floquet(args) => cmd::floquet::run(args),
         Command::Gen(args) => cmd::r#gen::run(args),
     };
     common::finish(result)

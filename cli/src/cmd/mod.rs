@@ -4,6 +4,7 @@ pub mod check;
 pub mod critical;
 pub mod eig;
 pub mod equations;
+pub mod floquet;
 pub mod r#gen;
 pub mod linear;
 pub mod locus;
