@@ -340,8 +340,8 @@ impl Validator<'_, '_> {
             }
             for (ws, &span) in wheelsets.iter().zip(&wheelset_spans) {
                 if ws.normal_load.is_none() {
-                    self.error(span, format!("this wheelset has no `load` for the load input `{name}` to vary"))
-                        .help = Some("add `load 60 kN` (the vertical load per wheel) to the wheelset".into());
+                    self.error(span, format!("this wheelset has no `load` for the load input `{name}` to vary")).help =
+                        Some("add `load 60 kN` (the vertical load per wheel) to the wheelset".into());
                 }
             }
         }
@@ -1514,7 +1514,10 @@ impl Validator<'_, '_> {
                 {
                     self.error(
                         path.span,
-                        format!("the relative load variation in `{}` is {v} at x = {x} m; it must be above -1", path.value),
+                        format!(
+                            "the relative load variation in `{}` is {v} at x = {x} m; it must be above -1",
+                            path.value
+                        ),
                     )
                     .help = Some("the samples are relative: N(t) = N0 (1 + value(x)) must stay positive".into());
                     return None;

@@ -83,10 +83,7 @@ fn cone_gives_the_yaw_gravitational_stiffness() {
     let model = load(&fixture("gravstiff_cone.rail"));
     let (on, off) = on_and_off(&model);
     assert_eq!(model.coords.iter().map(|c| c.name.as_str()).collect::<Vec<_>>(), ["y", "psi"]);
-    for sets in [
-        vec![],
-        vec![("gamma", 0.15), ("N0", 80e3), ("r0", 0.5), ("d", 0.7), ("V", 50.0), ("f", 9e6)],
-    ] {
+    for sets in [vec![], vec![("gamma", 0.15), ("N0", 80e3), ("r0", 0.5), ("d", 0.7), ("V", 50.0), ("f", 9e6)]] {
         let p = with(&model, &sets);
         let g = |n: &str| p[model.param_id(n).unwrap().index()];
         let (n0, s, d, r0) = (g("N0"), g("gamma"), g("d"), g("r0"));
@@ -157,7 +154,14 @@ fn table_profile_takes_the_contact_angle_from_its_slope() {
 /// The contact of the tangent cone with the rail, found numerically (bisection on the
 /// stationarity condition of R(a(t))² − u(t)², independent of the closed form t*), and the
 /// generalised forces (Q_y, Q_ψ) of the two normal forces at lateral position y and yaw ψ.
-fn normal_forces_by_search(n: f64, s_of: impl Fn(f64) -> f64, r_of: impl Fn(f64) -> f64, d: f64, y: f64, psi: f64) -> [f64; 2] {
+fn normal_forces_by_search(
+    n: f64,
+    s_of: impl Fn(f64) -> f64,
+    r_of: impl Fn(f64) -> f64,
+    d: f64,
+    y: f64,
+    psi: f64,
+) -> [f64; 2] {
     let (sp, cp) = psi.sin_cos();
     let mut q = [0.0; 2];
     for sigma in [1.0, -1.0] {
@@ -353,7 +357,8 @@ fn load_without_the_switch_leaves_the_linear_matrices() {
     let g = |n: &str| p[model.param_id(n).unwrap().index()];
     let c = &off.linear_at(&p)[2];
     // C = [[2ky, −2f], [2 f d γ/r0, 2 kx b²]] (seed eq. 3).
-    let want = [2.0 * g("ky"), -2.0 * g("f"), 2.0 * g("f") * g("d") * g("gamma") / g("r0"), 2.0 * g("kx") * g("b").powi(2)];
+    let want =
+        [2.0 * g("ky"), -2.0 * g("f"), 2.0 * g("f") * g("d") * g("gamma") / g("r0"), 2.0 * g("kx") * g("b").powi(2)];
     for k in 0..4 {
         assert!((c[k] - want[k]).abs() <= 1e-12 * max_abs(&want), "C[{k}] = {}, seed {}", c[k], want[k]);
     }

@@ -17,15 +17,26 @@
 //! - the rail is at rest, so the creepages are `ξx = v_P·e_x/V`, `ξy = v_P·e_y/V`, and the spin
 //!   creepage `φ = ω·n/V` with the contact normal tilted by the profile slope,
 //!   `n ∝ R_ns (0, ∓Δr', 1)` (for a cone, `φ = ψ̇/V ∓ γ/r0` to first order);
+//! - the wheel load is `N = N0 (1 + ν)`, N0 the wheelset's `load` and ν the sum of the `load`
+//!   inputs at `V t + x_w` (a placeholder variable, like y_t, so the linear matrices have
+//!   ν = 0); the creep law gets [`creep::Load`] `{ nominal: N0, current: N }`;
 //! - the creep law gives `X, Y, Mz`; the force on the wheel is `F = X e_x + Y e_y` and the
-//!   generalised forces follow by virtual power, `Q_i = F·∂v_P/∂q̇_i + Mz ∂(ω·n)/∂q̇_i`.
+//!   generalised forces follow by virtual power, `Q_i = F·∂v_P/∂q̇_i + Mz ∂(ω·n)/∂q̇_i`;
+//! - with `gravitational_stiffness on`, the rail's normal force `F_n` (vertical component N)
+//!   at the contact point ρ_n of the yawed wheel ([`super::normal`]) adds
+//!   `Q_i = F_n·∂v_Pn/∂q̇_i`, `v_Pn = v_c + ω × ρ_n`.
 //!
 //! Included effects: rolling-radius difference (cone or table), yaw of the contact frame,
 //! lateral and longitudinal creep, spin creep (switch `spin_creep`, off by default as in the
-//! seeds' models), track lateral irregularity. Not included: the gravitational stiffness
-//! (lateral components of the normal loads; `gravitational_stiffness on` is reported as not
-//! supported), contact-angle and rolling-radius changes from roll, flange contact (model it as
-//! a dead-band spring).
+//! seeds' models), track lateral irregularity, time-varying wheel load (in the creep law and
+//! the normal forces), the gravitational stiffness (switch `gravitational_stiffness`, off by
+//! default as in the seeds' models: the normal forces at the contact moved round the wheel by
+//! yaw, along the normal tilted by the contact angle `tan δ = Δr'`; linearised
+//! `C_ψψ += −2 N s (d − s r0)`, `C_yy += 2 N Δr''(0)`, see [`super::normal`]). Not included:
+//! contact-angle and rolling-radius changes from roll (the roll that keeps both wheels on the
+//! rails, which would add W λ/d to the lateral gravitational stiffness of a cone), the
+//! contact-point shift in the creepages (second order: the creep forces vanish in the
+//! undisturbed motion), flange contact (model it as a dead-band spring).
 //!
 //! For a conical wheelset with yaw ψ and lateral displacement y this gives, to first order,
 //! `ξx = ∓(γ y/r0 + d ψ̇/V)` and `ξy = ẏ/V − ψ` (seed wheelset-lyapunov-stability, eq. 3).
@@ -120,10 +131,7 @@ fn input_signal(
                 Some(f) => terms.push(f.value(ctx, x)),
                 None => errors.push(Diagnostic::error(
                     span_of(&model.spans.inputs, i),
-                    format!(
-                        "input `{}`: the samples of `{path}` need at least two rows with increasing x",
-                        input.name
-                    ),
+                    format!("input `{}`: the samples of `{path}` need at least two rows with increasing x", input.name),
                 )),
             },
         }

@@ -11,8 +11,9 @@
 //!   track at lateral `σ d + y_t`);
 //! - the rail line is `p(t) = p0 + t τ` with `p0 = (w e_y·e_u, w e_y·e_a)` and
 //!   `τ = (e_x·e_u, e_x·e_a)` (for a pure yaw ψ: `p0 = w (sin ψ, cos ψ)`,
-//!   `τ = (cos ψ, −sin ψ)`), and the contact is the point of the line nearest to the axle
-//!   relative to the cone, i.e. the maximum of `R(a(t))² − u(t)²`:
+//!   `τ = (cos ψ, −sin ψ)`), and the contact is where the wheel rests on that line: the
+//!   lowest point of the cone above the line, i.e. the maximum over t of `R(a(t))² − u(t)²`
+//!   (a quadratic in t, so the stationary point is exact):
 //!   `t* = (R0 g − p0_u τ_u) / (τ_u² − g²)`, `g = −σ s τ_a`, `R0 = r − σ s (p0_a − w)`, giving
 //!   `u* = p0_u + t* τ_u`, `a* = p0_a + t* τ_a`, `R* = R0 + g t*`, `z* = −√(R*² − u*²)` — to
 //!   first order in ψ the contact moves round the wheel by the angle `θ = σ s ψ` (forward on
