@@ -42,6 +42,10 @@ enum Command {
     Simulate(cmd::simulate::Args),
     /// Floquet multipliers of a model with periodic (load) inputs; the periodic critical speed.
     Floquet(cmd::floquet::Args),
+    /// The limit cycle (hunting) at one speed: amplitude, period, Floquet multipliers.
+    LimitCycle(cmd::limit_cycle::Args),
+    /// Limit cycles against speed: bifurcation diagram, nonlinear critical speed, speed ramp.
+    Bifurcation(cmd::bifurcation::Args),
     /// Emit the generated Rust module of a model (what build.rs writes).
     Gen(cmd::r#gen::Args),
 }
@@ -60,6 +64,8 @@ fn main() -> ExitCode {
         Command::Lyapunov(args) => cmd::lyapunov::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
         Command::Floquet(args) => cmd::floquet::run(args),
+        Command::LimitCycle(args) => cmd::limit_cycle::run(args),
+        Command::Bifurcation(args) => cmd::bifurcation::run(args),
         Command::Gen(args) => cmd::r#gen::run(args),
     };
     common::finish(result)

@@ -15,6 +15,7 @@
 //! - [`first_order`]: the first-order right-hand side `ẋ = (q̇, M⁻¹h)` (LU, no allocation).
 //! - [`floquet`]: monodromy matrix, Floquet multipliers and the critical speed of periodic systems.
 //! - [`integrate`]: DOPRI5 and Radau IIA integration with dense output and events.
+//! - [`periodic`]: limit cycles (integration, shooting), continuation in speed, bifurcation diagram.
 //! - [`optimize`]: suspension optimisation of the stability margin, critical speed, robust penalty.
 //! - [`reference`]: hand-assembled linear models from the seeds (test and bench oracles).
 
@@ -28,6 +29,7 @@ pub mod locus;
 pub mod lyapunov;
 pub mod model;
 pub mod optimize;
+pub mod periodic;
 pub mod reduce;
 pub mod reference;
 pub mod sensitivity;

@@ -1,5 +1,6 @@
 //! One module per subcommand, each with `Args` (clap) and `run(Args) -> Result<(), Failure>`.
 
+pub mod bifurcation;
 pub mod check;
 pub mod critical;
 pub mod eig;
@@ -7,6 +8,7 @@ pub mod equations;
 pub mod floquet;
 pub mod r#gen;
 pub mod linear;
+pub mod limit_cycle;
 pub mod locus;
 pub mod lyapunov;
 pub mod sensitivity;
