@@ -41,7 +41,6 @@ pub mod equations;
 pub mod kalker;
 pub mod kinematics;
 pub mod nonlinear;
-pub mod nonlinear;
 pub mod normal;
 pub mod routh;
 
