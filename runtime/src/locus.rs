@@ -1,13 +1,22 @@
 //! Root loci over speed with mode tracking.
 //!
 //! After [`root_locus`]: the roots at every speed of a uniform grid, arranged in branches so that
-//! a branch follows one mode. Roots are matched between neighbouring speeds by eigenvector
-//! similarity, not by sorting: the score of a pair is `|v_prevᴴ v_new|` (unit state vectors)
-//! minus the relative distance `|λ_new − λ_prev| / (|λ_prev| + |λ_new|)`, which separates a
-//! root from its conjugate (same vector up to conjugation, distant eigenvalue); pairs are
-//! assigned greedily by decreasing score. Each branch is labelled by the dominant coordinates
-//! of its mode at the first speed. CSV ([`Locus::to_csv`]) and SVG ([`Locus::to_svg`]:
-//! the root locus coloured by speed beside h_max against speed) are built from the result.
+//! a branch follows one mode. The eigenvalues of every speed are computed without vectors (on
+//! all cores). A branch's next root is predicted by linear extrapolation from its previous two
+//! (`2λ_{k−1} − λ_{k−2}`), and where the prediction is unambiguous ([`match_by_prediction`]:
+//! every branch's nearest root is at most [`SEPARATION`] of the distance to any root of a
+//! different value, and each repeated root is claimed by as many branches as its multiplicity)
+//! the roots are assigned that way. Where it is ambiguous (roots meeting on the real axis,
+//! close approaches, the first step without a slope) the step is matched by eigenvector
+//! similarity, not by sorting: the right vectors at both speeds are computed and the score of a
+//! pair is `|v_prevᴴ v_new|` (unit state vectors) minus the relative distance
+//! `|λ_new − λ_prev| / (|λ_prev| + |λ_new|)`, which separates a root from its conjugate (same
+//! vector up to conjugation, distant eigenvalue); pairs are assigned greedily by decreasing
+//! score ([`match_roots`]). Copies of a repeated root (equal to [`COINCIDENT`] of the spectral
+//! radius) are interchangeable: which branch takes which does not change any value. Each branch
+//! is labelled by the dominant coordinates of its mode at the first speed. CSV
+//! ([`Locus::to_csv`]) and SVG ([`Locus::to_svg`]: the root locus coloured by speed beside
+//! h_max against speed) are built from the result.
 
 use std::fmt;
 
@@ -109,6 +118,11 @@ pub fn match_roots(
 
 /// The root locus of a model over its speed (parameters restored afterwards).
 pub fn root_locus<T: Linear + ?Sized>(model: &mut T, opts: &LocusOptions) -> Result<Locus, AnalysisError> {
+    Ok(root_locus_counted(model, opts)?.0)
+}
+
+/// [`root_locus`] and the number of steps that needed eigenvectors (ambiguous prediction).
+fn root_locus_counted<T: Linear + ?Sized>(model: &mut T, opts: &LocusOptions) -> Result<(Locus, usize), AnalysisError> {
     let p = model.speed_index().ok_or_else(|| AnalysisError::NoSpeedParameter { model: model.name().to_string() })?;
     let (lo, hi) = opts.range.unwrap_or(DEFAULT_SPEED_RANGE);
     if !(lo.is_finite() && hi.is_finite()) || lo >= hi {
@@ -123,13 +137,138 @@ pub fn root_locus<T: Linear + ?Sized>(model: &mut T, opts: &LocusOptions) -> Res
     result
 }
 
-fn trace<T: Linear + ?Sized>(model: &mut T, p: usize, lo: f64, hi: f64, points: usize) -> Result<Locus, AnalysisError> {
+/// Eigenvalues closer than this fraction of the spectral radius count as one (repeated) root:
+/// which branch takes which copy does not change any branch's values.
+const COINCIDENT: f64 = 1e-8;
+
+/// Prediction matching is accepted when every branch's nearest root is at most this fraction
+/// of the distance to the nearest root of a different value.
+const SEPARATION: f64 = 0.25;
+
+/// Matches `values` to branches by their predicted eigenvalues, or `None` when that is
+/// ambiguous. `previous` are the branches' roots at the previous speed, `predicted` their
+/// extrapolations; `result[i]` is the index in `values` of branch i's continuation.
+///
+/// Unambiguous means: every branch's nearest root is at most [`SEPARATION`] of the distance to
+/// the nearest root of a different value, and each (repeated) root is claimed by as many
+/// branches as its multiplicity; copies of a repeated root go to their branches in index order.
+/// One exception for roots on the real axis, where creep-dominated roots (`∝ f/V`) of
+/// identical wheelsets move fast in tight clusters that no extrapolation separates: if only
+/// real branches are ambiguous, there are as many real roots as real branches, and the
+/// extrapolation keeps the real branches' order along the axis (no predicted crossing), the
+/// real roots are assigned in that order, provided each lands within one predicted step of
+/// its prediction. Two real roots of a real matrix cannot pass each other without meeting in
+/// a double root; a predicted crossing (uncoupled subsystems) goes to the eigenvectors.
+pub fn match_by_prediction(
+    previous: &[C64],
+    predicted: &[C64],
+    last_error: &[f64],
+    values: &[C64],
+) -> Option<Vec<usize>> {
+    let n = values.len();
+    if predicted.len() != n || previous.len() != n || last_error.len() != n {
+        return None;
+    }
+    let scale = values.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    let tau = COINCIDENT * scale;
+    // cluster[j]: the smallest index of a root coinciding with root j.
+    let cluster: Vec<usize> =
+        (0..n).map(|j| (0..n).find(|&k| (values[k] - values[j]).norm() <= tau).unwrap_or(j)).collect();
+    let mut nearest = vec![0; n];
+    let mut clear = vec![false; n];
+    for (i, p) in predicted.iter().enumerate() {
+        let dist = |j: usize| (values[j] - p).norm();
+        nearest[i] = (0..n).min_by(|&a, &b| dist(a).total_cmp(&dist(b)))?;
+        let runner_up = (0..n).filter(|&j| cluster[j] != cluster[nearest[i]]).map(dist).fold(f64::INFINITY, f64::min);
+        // A nearest root that lies close by coincidence (the whole cluster shifted by more
+        // than its spacing) is caught by the predictor's error at the previous step.
+        clear[i] = dist(nearest[i]).max(last_error[i]) <= SEPARATION * runner_up;
+    }
+    let real = |z: &C64| z.im == 0.0;
+    let mut result = vec![usize::MAX; n];
+    let mut claims: Vec<Vec<usize>> = vec![Vec::new(); n];
+    if clear.iter().all(|&c| c) {
+        for i in 0..n {
+            claims[cluster[nearest[i]]].push(i);
+        }
+    } else {
+        let is_real_branch = |i: usize| real(&previous[i]) && real(&predicted[i]);
+        if (0..n).any(|i| !clear[i] && !is_real_branch(i)) {
+            return None;
+        }
+        let mut branches: Vec<usize> = (0..n).filter(|&i| is_real_branch(i)).collect();
+        let mut roots: Vec<usize> = (0..n).filter(|&j| real(&values[j])).collect();
+        if branches.len() != roots.len() {
+            return None;
+        }
+        branches.sort_by(|&a, &b| previous[a].re.total_cmp(&previous[b].re).then(a.cmp(&b)));
+        roots.sort_by(|&a, &b| values[a].re.total_cmp(&values[b].re).then(a.cmp(&b)));
+        for w in branches.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let crossing = predicted[b].re < predicted[a].re
+                || (previous[b].re > previous[a].re && predicted[b].re <= predicted[a].re);
+            if crossing {
+                return None;
+            }
+        }
+        for (&i, &j) in branches.iter().zip(&roots) {
+            let step = (predicted[i] - previous[i]).norm();
+            if (values[j] - predicted[i]).norm() > step.max(tau) {
+                return None;
+            }
+            result[i] = j;
+        }
+        for i in (0..n).filter(|&i| !is_real_branch(i)) {
+            claims[cluster[nearest[i]]].push(i);
+        }
+    }
+    for (key, branches) in claims.iter().enumerate() {
+        let members: Vec<usize> = (0..n).filter(|&j| cluster[j] == key && !result.contains(&j)).collect();
+        if !branches.is_empty() && members.len() != branches.len() {
+            return None;
+        }
+        for (&i, &j) in branches.iter().zip(&members) {
+            result[i] = j;
+        }
+    }
+    // Every root taken exactly once.
+    let mut seen = vec![false; n];
+    for &j in &result {
+        if j == usize::MAX || std::mem::replace(&mut seen[j], true) {
+            return None;
+        }
+    }
+    Some(result)
+}
+
+/// Reorders the columns of `vectors` (solver order, eigenvalues `values`) to follow
+/// `branch_values` (the same roots in branch order): nearest value, each column once.
+fn vectors_in_branch_order(branch_values: &[C64], values: &[C64], vectors: &DMatrix<C64>) -> DMatrix<C64> {
+    let n = values.len();
+    let mut used = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    for b in branch_values {
+        let j = (0..n)
+            .filter(|&j| !used[j])
+            .min_by(|&x, &y| (values[x] - b).norm().total_cmp(&(values[y] - b).norm()))
+            .expect("as many roots as branches");
+        used[j] = true;
+        order.push(j);
+    }
+    DMatrix::from_fn(vectors.nrows(), n, |i, k| vectors[(i, order[k])])
+}
+
+fn trace<T: Linear + ?Sized>(
+    model: &mut T,
+    p: usize,
+    lo: f64,
+    hi: f64,
+    points: usize,
+) -> Result<(Locus, usize), AnalysisError> {
     let speeds: Vec<f64> = (0..points).map(|k| lo + (hi - lo) * k as f64 / (points - 1) as f64).collect();
     let coords = model.coord_names();
-    let mut branches: Vec<Branch> = Vec::new();
-    let mut h_max = Vec::with_capacity(points);
-    let mut prev: Option<(Vec<C64>, DMatrix<C64>)> = None;
-    // Model evaluations in order, eigen-problems on all cores, matching in order.
+    // Model evaluations in order, eigenvalue problems (no vectors) on all cores, matching in
+    // order.
     let matrices: Vec<LinearMatrices> = speeds
         .iter()
         .map(|&v| {
@@ -137,50 +276,88 @@ fn trace<T: Linear + ?Sized>(model: &mut T, p: usize, lo: f64, hi: f64, points: 
             model.linear()
         })
         .collect();
-    let spectra = parallel_map(&matrices, |lin| eig_linear(lin, Vectors::Right));
-    for (&v, e) in speeds.iter().zip(spectra) {
-        let e = e.map_err(|err| err.at_speed(v))?;
-        h_max.push(e.h_max());
-        let vectors = e.right.expect("right vectors were asked for");
-        let (values, vectors) = match prev {
+    let with_vectors = |k: usize| eig_linear(&matrices[k], Vectors::Right).map_err(|e| e.at_speed(speeds[k]));
+    let first = with_vectors(0)?;
+    let mut spectra: Vec<Vec<C64>> = Vec::with_capacity(points);
+    spectra.push(first.values.clone());
+    for (e, &v) in parallel_map(&matrices[1..], |lin| eig_linear(lin, Vectors::None)).into_iter().zip(&speeds[1..]) {
+        spectra.push(e.map_err(|err| err.at_speed(v))?.values);
+    }
+
+    // First speed: branches in root order, labelled by their modes.
+    let vectors = first.right.as_ref().expect("right vectors were asked for");
+    let mut idx: Vec<usize> = (0..first.values.len()).collect();
+    idx.sort_by(|&a, &b| root_order(&first.values[a], &first.values[b]));
+    let n = coords.len();
+    let mut branches: Vec<Branch> = Vec::with_capacity(idx.len());
+    for (k, &j) in idx.iter().enumerate() {
+        let q: Vec<C64> = (0..n).map(|i| vectors[(i, j)]).collect();
+        let mode = Mode::from_vector(&q, &coords);
+        branches.push(Branch {
+            label: format!("{}#{}", mode.dominant.join("+"), k + 1),
+            re: Vec::with_capacity(points),
+            im: Vec::with_capacity(points),
+        });
+    }
+    // track[k]: the roots at speed k in branch order.
+    let mut track: Vec<Vec<C64>> = Vec::with_capacity(points);
+    track.push(idx.iter().map(|&j| first.values[j]).collect());
+    let mut vector_steps = 0;
+    // Each branch's prediction error at the previous step (none before the first).
+    let mut last_error = vec![0.0; track[0].len()];
+    let mut cached: Option<(usize, crate::eigen::Eigen)> = None;
+    for k in 1..points {
+        // Linear extrapolation from the previous two speeds (constant from the first); a
+        // quadratic one from three was measured to need more vector steps (it amplifies the
+        // kinks where real roots meet and leave the axis).
+        let predicted: Vec<C64> = match k {
+            1 => track[0].clone(),
+            _ => track[k - 1].iter().zip(&track[k - 2]).map(|(a, b)| 2.0 * a - b).collect(),
+        };
+        let next: Vec<C64> = match match_by_prediction(&track[k - 1], &predicted, &last_error, &spectra[k]) {
+            Some(m) => m.iter().map(|&j| spectra[k][j]).collect(),
             None => {
-                // First speed: branches in root order, labelled by their modes.
-                let mut idx: Vec<usize> = (0..e.values.len()).collect();
-                idx.sort_by(|&a, &b| root_order(&e.values[a], &e.values[b]));
-                let n = coords.len();
-                for (k, &j) in idx.iter().enumerate() {
-                    let q: Vec<C64> = (0..n).map(|i| vectors[(i, j)]).collect();
-                    let mode = Mode::from_vector(&q, &coords);
-                    branches.push(Branch {
-                        label: format!("{}#{}", mode.dominant.join("+"), k + 1),
-                        re: Vec::with_capacity(points),
-                        im: Vec::with_capacity(points),
-                    });
-                }
-                let values: Vec<C64> = idx.iter().map(|&j| e.values[j]).collect();
-                let vecs = DMatrix::from_fn(vectors.nrows(), idx.len(), |i, k| vectors[(i, idx[k])]);
-                (values, vecs)
-            }
-            Some((pv, pvec)) => {
-                let m = match_roots(&pv, &pvec, &e.values, &vectors);
-                let values: Vec<C64> = m.iter().map(|&j| e.values[j]).collect();
-                let vecs = DMatrix::from_fn(vectors.nrows(), m.len(), |i, k| vectors[(i, m[k])]);
-                (values, vecs)
+                // Ambiguous: match by eigenvector similarity between speeds k−1 and k.
+                vector_steps += 1;
+                // Consecutive ambiguous steps share the decomposition at the speed between.
+                let before = match cached.take() {
+                    Some((at, e)) if at == k - 1 => e,
+                    _ => with_vectors(k - 1)?,
+                };
+                let after = with_vectors(k)?;
+                let prev_vectors = vectors_in_branch_order(
+                    &track[k - 1],
+                    &before.values,
+                    before.right.as_ref().expect("right vectors were asked for"),
+                );
+                let new_vectors = after.right.as_ref().expect("right vectors were asked for");
+                let m = match_roots(&track[k - 1], &prev_vectors, &after.values, new_vectors);
+                spectra[k] = after.values.clone();
+                let next = m.iter().map(|&j| after.values[j]).collect();
+                cached = Some((k, after));
+                next
             }
         };
-        for (b, z) in branches.iter_mut().zip(&values) {
+        for ((e, z), p) in last_error.iter_mut().zip(&next).zip(&predicted) {
+            *e = (z - p).norm();
+        }
+        track.push(next);
+    }
+    for roots in &track {
+        for (b, z) in branches.iter_mut().zip(roots) {
             b.re.push(z.re);
             b.im.push(z.im);
         }
-        prev = Some((values, vectors));
     }
-    Ok(Locus {
+    let h_max = spectra.iter().map(|s| s.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)).collect();
+    let locus = Locus {
         parameter: model.param_name(p).to_string(),
         unit: model.param_unit(p).to_string(),
         speeds,
         h_max,
         branches,
-    })
+    };
+    Ok((locus, vector_steps))
 }
 
 /// Speed colour: blue (low) to red (high).
@@ -304,6 +481,7 @@ impl fmt::Display for Locus {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::eigen::eig_linear;
     use crate::model::Model;
     use crate::reference::HandModel;
 
@@ -371,6 +549,87 @@ mod tests {
         let csv = locus.to_csv();
         assert_eq!(csv.lines().count(), 1 + 4 * 61);
         assert!(csv.starts_with("branch,label,speed,re,im,freq_hz,damping_ratio\n"));
+    }
+
+    /// The branches of tracking by eigenvector similarity at every step (the reference).
+    fn tracked_by_vectors(model: &mut HandModel, speeds: &[f64]) -> Vec<Vec<C64>> {
+        let mut rows: Vec<Vec<C64>> = Vec::new();
+        let mut prev: Option<(Vec<C64>, DMatrix<C64>)> = None;
+        for &v in speeds {
+            model.set_speed(v);
+            let e = eig_linear(&model.linear(), Vectors::Right).unwrap();
+            let vectors = e.right.unwrap();
+            let order: Vec<usize> = match &prev {
+                None => {
+                    let mut idx: Vec<usize> = (0..e.values.len()).collect();
+                    idx.sort_by(|&a, &b| root_order(&e.values[a], &e.values[b]));
+                    idx
+                }
+                Some((pv, pvec)) => match_roots(pv, pvec, &e.values, &vectors),
+            };
+            let values: Vec<C64> = order.iter().map(|&j| e.values[j]).collect();
+            let vecs = DMatrix::from_fn(vectors.nrows(), order.len(), |i, k| vectors[(i, order[k])]);
+            rows.push(values.clone());
+            prev = Some((values, vecs));
+        }
+        rows
+    }
+
+    #[test]
+    fn prediction_tracking_agrees_with_vector_tracking_on_a_chain() {
+        // 6 coupled wheelsets (24 roots: complex pairs, real roots meeting on the axis at low
+        // speed), 150 speeds over the default range. The fast path must give the same branches
+        // as eigenvector matching at every step, and handle most steps without vectors (at this
+        // coarse step of 1 m/s about a quarter need them, mostly below 25 m/s where the creep
+        // roots ∝ 1/V move fast; at the bench's 1000 points about 5 %).
+        let mut chain = HandModel::wheelset_chain(6, false);
+        let opts = LocusOptions { range: None, points: 150 };
+        let (locus, vector_steps) = root_locus_counted(&mut chain, &opts).unwrap();
+        let reference = tracked_by_vectors(&mut chain, &locus.speeds);
+        let scale = reference.iter().flatten().map(|z| z.norm()).fold(0.0, f64::max);
+        for (k, row) in reference.iter().enumerate() {
+            for (b, z) in locus.branches.iter().zip(row) {
+                // Eigenvalues with and without vectors differ by rounding (~1e-14 of the
+                // spectral radius); a wrong assignment would differ by a root spacing.
+                let d = (C64::new(b.re[k], b.im[k]) - z).norm() / scale;
+                assert!(d < 1e-10, "speed {}: branch {} differs by {d:e}", locus.speeds[k], b.label);
+            }
+        }
+        assert!(2 * vector_steps < 149, "{vector_steps} of 149 steps needed vectors");
+    }
+
+    #[test]
+    fn repeated_roots_of_identical_uncoupled_wheelsets_follow_the_single_wheelset() {
+        // Three uncoupled identical wheelsets: every root threefold at every speed. Each branch
+        // must be, at every speed, a branch of the single wheelset's locus, and each single
+        // branch must be followed by exactly three.
+        let mut triple = HandModel::wheelset_chain(3, false).with("kc", 0.0).with("kc_psi", 0.0).with("cc", 0.0);
+        let mut single = HandModel::wheelset_chain(1, false);
+        let opts = LocusOptions { range: Some((5.0, 140.0)), points: 120 };
+        let (many, _) = root_locus_counted(&mut triple, &opts).unwrap();
+        let (one, _) = root_locus_counted(&mut single, &opts).unwrap();
+        let scale =
+            one.branches.iter().flat_map(|b| b.re.iter().zip(&b.im)).map(|(r, i)| r.hypot(*i)).fold(0.0, f64::max);
+        let mut followers = vec![0; one.branches.len()];
+        for b in &many.branches {
+            // The single branch it starts on (distinct roots of one wheelset), then all along.
+            let at = |s: &Branch, k: usize| C64::new(s.re[k], s.im[k]);
+            let (j, _) = one
+                .branches
+                .iter()
+                .enumerate()
+                .map(|(j, s)| (j, (at(s, 0) - at(b, 0)).norm()))
+                .min_by(|x, y| x.1.total_cmp(&y.1))
+                .unwrap();
+            followers[j] += 1;
+            for k in 0..opts.points {
+                // Copies of a root agree to rounding of the 12th-order problem (~1e-13);
+                // the branches of one wheelset are separated by far more than 1e-8.
+                let d = (at(&one.branches[j], k) - at(b, k)).norm() / scale;
+                assert!(d < 1e-8, "speed {}: {} left its root ({d:e})", many.speeds[k], b.label);
+            }
+        }
+        assert_eq!(followers, vec![3; one.branches.len()]);
     }
 
     #[test]
