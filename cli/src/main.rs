@@ -46,6 +46,8 @@ enum Command {
     LimitCycle(cmd::limit_cycle::Args),
     /// Limit cycles against speed: bifurcation diagram, nonlinear critical speed, speed ramp.
     Bifurcation(cmd::bifurcation::Args),
+    /// Order reduction: keep the roots nearest the imaginary axis, drop the fast-damping ones.
+    Reduce(cmd::reduce::Args),
     /// Emit the generated Rust module of a model (what build.rs writes).
     Gen(cmd::r#gen::Args),
 }
@@ -66,6 +68,7 @@ fn main() -> ExitCode {
         Command::Floquet(args) => cmd::floquet::run(args),
         Command::LimitCycle(args) => cmd::limit_cycle::run(args),
         Command::Bifurcation(args) => cmd::bifurcation::run(args),
+        Command::Reduce(args) => cmd::reduce::run(args),
         Command::Gen(args) => cmd::r#gen::run(args),
     };
     common::finish(result)

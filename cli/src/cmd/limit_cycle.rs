@@ -173,11 +173,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         )));
     }
     if args.method == Method::Chebyshev {
-        // The Chebyshev (Remez) linearisation is helper "cheb"'s `cmd::chebyshev::limit_cycle`;
-        // this arm dispatches to it once cli/src/cmd/chebyshev.rs exists.
-        return Err(Failure::Analysis(
-            "method chebyshev: the Chebyshev linearisation command is not built into this rail yet; use --method integrate or shooting".into(),
-        ));
+        let report = crate::cmd::chebyshev::limit_cycle(&loaded, None, None)?;
+        return analysis::print(&report, args.model.json);
     }
     let model_name = loaded.model.name().to_string();
     let coords = loaded.model.coord_names();

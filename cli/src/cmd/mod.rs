@@ -1,6 +1,7 @@
 //! One module per subcommand, each with `Args` (clap) and `run(Args) -> Result<(), Failure>`.
 
 pub mod bifurcation;
+pub mod chebyshev;
 pub mod check;
 pub mod critical;
 pub mod eig;
@@ -11,6 +12,7 @@ pub mod linear;
 pub mod limit_cycle;
 pub mod locus;
 pub mod lyapunov;
+pub mod reduce;
 pub mod sensitivity;
 pub mod simulate;
 pub mod subsystems;
