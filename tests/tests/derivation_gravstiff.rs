@@ -235,6 +235,28 @@ fn growth_rate(eom: &Eom, p: &mut [f64], speed: usize, v: f64) -> f64 {
     a.complex_eigenvalues().iter().map(|l| l.re).fold(f64::NEG_INFINITY, f64::max)
 }
 
+/// The speed in 60..200 m/s where the largest real part crosses zero, by bisection.
+fn critical_speed(eom: &Eom, p: &mut [f64], speed: usize) -> f64 {
+    let (mut lo, mut hi) = (60.0, 200.0);
+    assert!(growth_rate(eom, p, speed, lo) < 0.0 && growth_rate(eom, p, speed, hi) > 0.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if growth_rate(eom, p, speed, mid) < 0.0 { lo = mid } else { hi = mid }
+    }
+    0.5 * (lo + hi)
+}
+
+/// V_cr² = α β e / (α² a0 + β² a4 − α β c) of the suspended wheelset (derivation below).
+#[allow(clippy::too_many_arguments)]
+fn hurwitz_critical_speed(m: f64, j: f64, r0: f64, d: f64, gamma: f64, f: f64, ky: f64, kpsi: f64) -> f64 {
+    let alpha = 2.0 * f * (m * d * d + j);
+    let beta = 2.0 * f * (kpsi + ky * d * d);
+    let e = 4.0 * f * f * d * d;
+    let c = m * kpsi + j * ky;
+    let a0 = ky * kpsi + 4.0 * f * f * d * gamma / r0;
+    (alpha * beta * e / (alpha * alpha * a0 + beta * beta * m * j - alpha * beta * c)).sqrt()
+}
+
 /// The critical speed: the gravitational yaw stiffness lowers it, to the Routh–Hurwitz value.
 ///
 /// det(M λ² + B λ + C) with M = diag(m, J), B = diag(2f/V, 2f d²/V),
@@ -255,26 +277,12 @@ fn gravitational_stiffness_lowers_the_critical_speed_to_the_hurwitz_value() {
     let g = |n: &str| p0[model.param_id(n).unwrap().index()];
     let (m, j, r0, d, gamma, f) = (g("m"), g("J"), g("r0"), g("d"), g("gamma"), g("f"));
     let (ky, kx, b, n0) = (2.0 * g("ky"), g("kx"), g("b"), g("N0"));
-    let hurwitz = |kpsi: f64| {
-        let alpha = 2.0 * f * (m * d * d + j);
-        let beta = 2.0 * f * (kpsi + ky * d * d);
-        let e = 4.0 * f * f * d * d;
-        let c = m * kpsi + j * ky;
-        let a0 = ky * kpsi + 4.0 * f * f * d * gamma / r0;
-        (alpha * beta * e / (alpha * alpha * a0 + beta * beta * m * j - alpha * beta * c)).sqrt()
-    };
+    let hurwitz = |kpsi: f64| hurwitz_critical_speed(m, j, r0, d, gamma, f, ky, kpsi);
     let k_off = 2.0 * kx * b * b;
     let k_on = k_off - 2.0 * n0 * gamma * (d - gamma * r0);
     let mut found = Vec::new();
     for (eom, kpsi) in [(&off, k_off), (&on, k_on)] {
-        let mut p = p0.clone();
-        let (mut lo, mut hi) = (60.0, 200.0);
-        assert!(growth_rate(eom, &mut p, speed, lo) < 0.0 && growth_rate(eom, &mut p, speed, hi) > 0.0);
-        for _ in 0..60 {
-            let mid = 0.5 * (lo + hi);
-            if growth_rate(eom, &mut p, speed, mid) < 0.0 { lo = mid } else { hi = mid }
-        }
-        let v = 0.5 * (lo + hi);
+        let v = critical_speed(eom, &mut p0.clone(), speed);
         // The real part crosses zero with slope ~0.1 s⁻¹ per m/s and the eigenvalues carry
         // ~1e-13 of |λ| ~ 50 s⁻¹ of rounding: the crossing is fixed to ~1e-10 m/s; 1e-8 relative.
         let want = hurwitz(kpsi);
@@ -361,5 +369,31 @@ fn load_without_the_switch_leaves_the_linear_matrices() {
         [2.0 * g("ky"), -2.0 * g("f"), 2.0 * g("f") * g("d") * g("gamma") / g("r0"), 2.0 * g("kx") * g("b").powi(2)];
     for k in 0..4 {
         assert!((c[k] - want[k]).abs() <= 1e-12 * max_abs(&want), "C[{k}] = {}, seed {}", c[k], want[k]);
+    }
+}
+
+/// models/wheelset_load.rail: its linear matrices (nominal load) have the Hurwitz critical speed
+/// 105.80 m/s quoted in its header (kx = 0.5 MN/m: unequal partial frequencies, so V_cr depends
+/// on f), and frozen at the extreme loads 0.3 N0 and 1.7 N0 (f times 0.3^(2/3), 1.7^(2/3)) it
+/// would be 108.93 and 105.42 m/s: the quasi-static bound the Floquet analysis is compared with.
+/// Tolerance as in the gravitational-stiffness critical-speed test.
+#[test]
+fn wheelset_load_has_the_quoted_critical_speeds() {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models/wheelset_load.rail");
+    let model = load(&path);
+    let eom = derive(&model);
+    let speed = model.speed.unwrap().index();
+    let p0 = model.param_values();
+    let g = |n: &str| p0[model.param_id(n).unwrap().index()];
+    let (m, j, r0, d, gamma, f) = (g("m"), g("J"), g("r0"), g("d"), g("gamma"), g("f"));
+    let (ky, kpsi) = (2.0 * g("ky"), 2.0 * g("kx") * g("b").powi(2));
+    for (ratio, quoted) in [(1.0f64, 105.80), (0.3, 108.93), (1.7, 105.42)] {
+        let mut p = p0.clone();
+        let fr = f * ratio.powf(2.0 / 3.0);
+        p[model.param_id("f").unwrap().index()] = fr;
+        let v = critical_speed(&eom, &mut p, speed);
+        let want = hurwitz_critical_speed(m, j, r0, d, gamma, fr, ky, kpsi);
+        assert!((v - want).abs() <= 1e-8 * want, "N/N0 = {ratio}: V_cr = {v}, Hurwitz {want}");
+        assert!((v - quoted).abs() < 0.005, "N/N0 = {ratio}: V_cr = {v}, quoted {quoted}");
     }
 }
