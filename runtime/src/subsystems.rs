@@ -9,9 +9,23 @@
 //!   S is orthogonal, its columns `(e_a + sign·e_b)/√2` span the symmetric part and
 //!   `(e_a − sign·e_b)/√2` the antisymmetric part (a coordinate paired with itself is
 //!   symmetric for sign +1 and antisymmetric for −1; unlisted coordinates are symmetric).
-//!   The transformed matrices `SᵀMS, SᵀBS, SᵀCS` must not couple the two parts; if they do,
-//!   the model is not symmetric at these parameter values and the split is refused with the
-//!   size of the coupling.
+//!   The transformed matrices `SᵀMS, SᵀBS, SᵀCS` must not couple the two parts. If they do,
+//!   the declared mirror is not a symmetry at these parameter values: that is a result, not a
+//!   failure ([`MirrorCheck`] with `holds: false`, the matrix and size of the coupling), and
+//!   the split is made by the coupling pattern alone.
+//!
+//! Which mirror a rail vehicle has (the decision behind the models' `mirror` lines): on
+//! straight track the true symmetry is the left/right one, which decouples the lateral motion
+//! (y, ψ, φ) from the vertical and longitudinal (z, θ, x). The models in `models/` keep only
+//! lateral coordinates, so that mirror maps every coordinate to its negative: the antisymmetric
+//! part is the whole system and the split is trivial. The fore-aft mirror (front and rear
+//! bogies and wheelsets swap, yaw angles change sign) is a symmetry of the inertia, the
+//! suspension and the creep damping, but the direction of travel breaks it: the creep's y–ψ
+//! coupling (`−2 f22 ψ` in the lateral equation, `2 f11 d γ y/r0` in the yaw one) changes sign
+//! under it, at every speed (it does not depend on V). So `bogie_two_axle` and `car_passenger`
+//! keep their declared fore-aft mirror and `rail subsystems` reports it as broken, with the
+//! creep coupling as its size (for two wheelsets: `2 f22` in C, see the tests); the split that
+//! is performed is the coupling-pattern one, and its parts reproduce the whole spectrum.
 //!
 //! After [`decompose`]: each subsystem has its basis (columns of S), its matrices and its
 //! eigenvalues, and the multiset union of the subsystems' eigenvalues is the whole system's
@@ -71,10 +85,27 @@ pub struct Subsystem {
     pub eigenvalues: Vec<Eigenvalue>,
 }
 
+/// Whether a declared mirror is a symmetry of the matrices at the analysed parameters.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct MirrorCheck {
+    /// `SᵀMS, SᵀBS, SᵀCS` are block diagonal to [`SYMMETRY_TOL`]: the split was made.
+    pub holds: bool,
+    /// The matrix with the largest coupling relative to its largest entry, `M`, `B` or `C`.
+    pub matrix: String,
+    /// Largest entry coupling the symmetric and antisymmetric parts in that matrix.
+    pub coupling: f64,
+    /// Largest entry of that matrix.
+    pub scale: f64,
+    /// `coupling / scale`.
+    pub relative: f64,
+}
+
 /// A decomposition into independent subsystems (`rail subsystems --json`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Decomposition {
     pub speed: f64,
+    /// The declared mirror's check (`None` when none was declared).
+    pub mirror: Option<MirrorCheck>,
     pub subsystems: Vec<Subsystem>,
 }
 
@@ -189,21 +220,27 @@ pub fn decompose(
     if coords.len() != n {
         return Err(AnalysisError::Dimension { what: "coordinate names", expected: n, found: coords.len() });
     }
-    let parts: Vec<(Part, DMatrix<f64>, Vec<String>)> = match mirror {
-        None => vec![(Part::Whole, DMatrix::identity(n, n), coords.to_vec())],
-        Some(pairs) => {
-            let ((s_sym, l_sym), (s_anti, l_anti)) = mirror_basis(n, pairs, coords)?;
-            for (name, mat) in [("M", &lin.m), ("B", &lin.b), ("C", &lin.c)] {
-                let coupling =
-                    (s_sym.transpose() * mat * &s_anti).amax().max((s_anti.transpose() * mat * &s_sym).amax());
-                let scale = mat.amax();
-                if coupling > SYMMETRY_TOL * scale {
-                    return Err(AnalysisError::NotSymmetric { matrix: name, coupling, scale });
-                }
+    let mut check = None;
+    let mut parts: Vec<(Part, DMatrix<f64>, Vec<String>)> =
+        vec![(Part::Whole, DMatrix::identity(n, n), coords.to_vec())];
+    if let Some(pairs) = mirror {
+        let ((s_sym, l_sym), (s_anti, l_anti)) = mirror_basis(n, pairs, coords)?;
+        let mut worst: Option<MirrorCheck> = None;
+        for (name, mat) in [("M", &lin.m), ("B", &lin.b), ("C", &lin.c)] {
+            let coupling = (s_sym.transpose() * mat * &s_anti).amax().max((s_anti.transpose() * mat * &s_sym).amax());
+            let scale = mat.amax();
+            let relative = if scale > 0.0 { coupling / scale } else { 0.0 };
+            if worst.as_ref().is_none_or(|w| relative > w.relative) {
+                worst = Some(MirrorCheck { holds: true, matrix: name.to_string(), coupling, scale, relative });
             }
-            vec![(Part::Symmetric, s_sym, l_sym), (Part::Antisymmetric, s_anti, l_anti)]
         }
-    };
+        let mut worst = worst.expect("three matrices were checked");
+        worst.holds = worst.relative <= SYMMETRY_TOL;
+        if worst.holds {
+            parts = vec![(Part::Symmetric, s_sym, l_sym), (Part::Antisymmetric, s_anti, l_anti)];
+        }
+        check = Some(worst);
+    }
     let mut subsystems = Vec::new();
     for (part, s, labels) in parts {
         if s.ncols() == 0 {
@@ -223,7 +260,7 @@ pub fn decompose(
             });
         }
     }
-    Ok(Decomposition { speed, subsystems })
+    Ok(Decomposition { speed, mirror: check, subsystems })
 }
 
 /// [`decompose`] for a model at its current parameter values.
@@ -237,6 +274,17 @@ pub fn subsystems<T: Linear + ?Sized>(
 impl fmt::Display for Decomposition {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{} independent subsystems at V = {} m/s", self.subsystems.len(), self.speed)?;
+        match &self.mirror {
+            Some(m) if m.holds => {
+                write!(f, "\nthe declared mirror holds: split into symmetric and antisymmetric parts")?
+            }
+            Some(m) => write!(
+                f,
+                "\nthe declared mirror is not a symmetry at this speed: {} couples its symmetric and antisymmetric parts by {:.3e} ({:.3e} of its largest entry {:.3e}); split by the coupling pattern only",
+                m.matrix, m.coupling, m.relative, m.scale
+            )?,
+            None => {}
+        }
         for (k, s) in self.subsystems.iter().enumerate() {
             let part = match s.part {
                 Part::Whole => "",
@@ -287,6 +335,9 @@ mod tests {
             MirrorPair { a: 3, b: 7, sign: 1.0 },
         ];
         let d = subsystems(&chain, Some(&pairs)).unwrap();
+        let check = d.mirror.as_ref().unwrap();
+        // An exact symmetry: the coupling is rounding of the 1/√2 products.
+        assert!(check.holds && check.relative < 1e-14, "{check:?}");
         let orders: Vec<(Part, usize)> = d.subsystems.iter().map(|s| (s.part, s.coords.len())).collect();
         // Symmetric: y1+y5, psi1+psi5, y2+y4, psi2+psi4, y3, psi3 (6); antisymmetric: 4.
         assert_eq!(orders, [(Part::Symmetric, 6), (Part::Antisymmetric, 4)]);
@@ -297,17 +348,51 @@ mod tests {
     }
 
     #[test]
-    fn broken_symmetry_is_refused_with_its_size() {
+    fn broken_symmetry_is_reported_with_its_size() {
         let chain = HandModel::wheelset_chain(2, false);
         let mut lin = chain.linear();
         lin.c[(0, 0)] += 1.0e5; // stiffer lateral spring on wheelset 1 only
+        // Reversal without the yaw sign (ψ1 ↔ ψ2) is a symmetry of the hand chain (identical
+        // wheelsets without lever arms, so the creep terms map to themselves); the extra
+        // spring alone breaks it: (e_y1+e_y2)ᵀ ΔC (e_y1−e_y2)/2 = 1e5/2.
         let pairs = [MirrorPair { a: 0, b: 2, sign: 1.0 }, MirrorPair { a: 1, b: 3, sign: 1.0 }];
-        match decompose(&lin, &chain.coord_names(), Some(&pairs), 30.0) {
-            // (e_y1+e_y2)ᵀ ΔC (e_y1−e_y2)/2 = 1e5/2.
-            Err(AnalysisError::NotSymmetric { matrix: "C", coupling, .. }) => assert!((coupling - 5.0e4).abs() < 1e-6),
-            other => panic!("expected NotSymmetric, got {other:?}"),
-        }
+        let d = decompose(&lin, &chain.coord_names(), Some(&pairs), 30.0).unwrap();
+        let m = d.mirror.as_ref().unwrap();
+        assert!(!m.holds && m.matrix == "C", "{m:?}");
+        assert!((m.coupling - 5.0e4).abs() < 1e-6, "{m:?}");
+        assert_eq!(d.subsystems.len(), 1);
+        assert_eq!(d.subsystems[0].part, Part::Whole);
+        assert!(d.to_string().contains("not a symmetry"), "{d}");
         let bad = [MirrorPair { a: 0, b: 7, sign: 1.0 }];
         assert!(matches!(decompose(&lin, &chain.coord_names(), Some(&bad), 30.0), Err(AnalysisError::BadInput(_))));
+    }
+
+    #[test]
+    fn fore_aft_mirror_of_two_wheelsets_is_broken_by_the_creep_coupling() {
+        // The models' fore-aft mirror y1 ↔ y2, ψ1 ↔ −ψ2 (yaw changes sign under x → −x).
+        // Symmetric basis s_y = (e_y1+e_y2)/√2, s_ψ = (e_ψ1−e_ψ2)/√2, antisymmetric
+        // a_y = (e_y1−e_y2)/√2, a_ψ = (e_ψ1+e_ψ2)/√2. Seed 2 eq. 3 per wheelset:
+        // C[y,ψ] = −2f, C[ψ,y] = 2fdγ/r0; the inter-wheelset springs kc, kc_psi and damper cc
+        // couple y1–y2 and ψ1–ψ2 only and are reversal-invariant, M and B are diagonal per
+        // wheelset. So s_yᵀ C a_ψ = ½(C[y1,ψ1] + C[y2,ψ2]) = −2f and
+        // s_ψᵀ C a_y = ½(C[ψ1,y1] + C[ψ2,y2]) = 2fdγ/r0; with dγ/r0 = 0.75·0.05/0.45 < 1 the
+        // coupling is 2f, whatever V (M and B do not couple the parts).
+        let pairs = [MirrorPair { a: 0, b: 2, sign: 1.0 }, MirrorPair { a: 1, b: 3, sign: -1.0 }];
+        for v in [20.0, 120.0] {
+            let mut chain = HandModel::wheelset_chain(2, false);
+            chain.set_speed(v);
+            let f = chain.param(chain.param_index("f").unwrap());
+            let d = subsystems(&chain, Some(&pairs)).unwrap();
+            let m = d.mirror.clone().unwrap();
+            assert!(!m.holds && m.matrix == "C", "{m:?}");
+            // Rounding of the 1/√2 products: ~1e-16 relative; 1e-12 leaves room.
+            assert!((m.coupling - 2.0 * f).abs() < 1e-12 * f, "V = {v}: {} vs 2f = {}", m.coupling, 2.0 * f);
+            // The split performed (coupling pattern: one block) reproduces the spectrum.
+            let whole = eig_linear(&chain.linear(), Vectors::None).unwrap().values;
+            let dist = spectrum_distance(&whole, &all_values(&d), spectral_radius(&whole)).unwrap();
+            assert!(dist < 1e-12, "{dist:e}");
+            let json = serde_json::to_value(&d).unwrap();
+            assert_eq!(json["mirror"]["holds"], false);
+        }
     }
 }
