@@ -227,13 +227,10 @@ pub fn propagate<P: Problem + ?Sized>(
         fm: vec![0.0; n],
         jac: vec![0.0; n * n],
     };
-    let sol = Dopri5::new(opts.integrate.clone()).solve(&mut var, t0, &z0, t0 + period, Output::Times(vec![]), &mut [])?;
+    let sol =
+        Dopri5::new(opts.integrate.clone()).solve(&mut var, t0, &z0, t0 + period, Output::Times(vec![]), &mut [])?;
     let z = &sol.x_final;
-    Ok(Propagated {
-        x_end: z[..n].to_vec(),
-        monodromy: DMatrix::from_row_slice(n, n, &z[n..]),
-        stats: sol.stats,
-    })
+    Ok(Propagated { x_end: z[..n].to_vec(), monodromy: DMatrix::from_row_slice(n, n, &z[n..]), stats: sol.stats })
 }
 
 /// The monodromy matrix `Φ(t0 + T)` of the trajectory from `(t0, x0)` (see [`propagate`]).
@@ -462,7 +459,11 @@ pub fn critical_speed<M: SecondOrder>(
 impl fmt::Display for FloquetReport {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         writeln!(f, "period T = {:.6e} s", self.period_s)?;
-        writeln!(f, "{:>4} {:>14} {:>14} {:>12} {:>14} {:>14}", "#", "Re rho", "Im rho", "|rho|", "Re mu 1/s", "Im mu rad/s")?;
+        writeln!(
+            f,
+            "{:>4} {:>14} {:>14} {:>12} {:>14} {:>14}",
+            "#", "Re rho", "Im rho", "|rho|", "Re mu 1/s", "Im mu rad/s"
+        )?;
         for (k, m) in self.multipliers.iter().enumerate() {
             writeln!(
                 f,
@@ -568,7 +569,8 @@ mod tests {
         // Oscillations*, §5.2: Lindstedt–Poincaré on Mathieu's equation). Bisection on δ for
         // tr Φ(δ) = −2 with ε = 0.1: inside the tongue tr Φ < −2.
         let eps = 0.1;
-        let trace = |delta: f64| monodromy(&mut mathieu(delta, eps, 0.0), 0.0, &[0.0; 2], period, &opts).unwrap().trace();
+        let trace =
+            |delta: f64| monodromy(&mut mathieu(delta, eps, 0.0), 0.0, &[0.0; 2], period, &opts).unwrap().trace();
         let (mut lo, mut hi) = (0.27, 0.33);
         assert!(trace(lo) < -2.0 && trace(hi) > -2.0);
         for _ in 0..30 {

@@ -15,10 +15,10 @@
 //! x = 0 is no solution), is bad input (exit 2).
 
 use rail_dsl::ir;
-use rail_runtime::{Model, SecondOrder};
 use rail_runtime::first_order::FirstOrder;
 use rail_runtime::floquet::{self, FloquetOptions, FloquetReport, PeriodicCritical, PeriodicCriticalOptions};
 use rail_runtime::stability::{CriticalOptions, critical_speed};
+use rail_runtime::{Model, SecondOrder};
 
 use crate::analysis::{self, ModelArgs};
 use crate::common::Failure;
@@ -124,7 +124,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let mut frozen = loaded.model;
     let copts = CriticalOptions { range: Some(range), samples: 60, ..CriticalOptions::default() };
     let frozen_critical = critical_speed(&mut frozen, &copts).map_err(analysis::analysis_failure)?.critical_speed;
-    let report = CriticalReport { wavelength_m: wavelength, periodic: &periodic, frozen_critical_speed: frozen_critical };
+    let report =
+        CriticalReport { wavelength_m: wavelength, periodic: &periodic, frozen_critical_speed: frozen_critical };
     analysis::print(&report, args.model.json)
 }
 

@@ -4,10 +4,16 @@
 //! reports the samples (every `DT`, default T/1000) as CSV (`t, q..., dq/dt...`), JSON
 //! (`{"t", "coords", "q", "qd", "steps", "rejected", "evaluations"}`, `q[k]` and `qd[k]` the
 //! coordinates at `t[k]`), an SVG of q against t, or a text summary.
+//!
+//! The model's inputs are applied: the derived equations carry time, and the run passes the
+//! forward speed and t from 0, so a lateral irregularity or a load variation of wavelength L
+//! passes at ω = 2πV/L (x = V t + the wheelset's offset). A progress bar on stderr appears when
+//! stderr is a terminal and the run has taken over half a second (`--progress`: from the start;
+//! `--no-progress`: never); never in pipes or tests.
 
 use rail_runtime::Model;
 use rail_runtime::first_order::FirstOrder;
-use rail_runtime::integrate::{Dopri5, Options, Output, Radau5, Solution};
+use rail_runtime::integrate::{Dopri5, IntegrateError, Options, Output, Problem, Radau5, Solution};
 
 use crate::analysis::{self, ModelArgs};
 use crate::common::{self, Failure};
@@ -50,6 +56,12 @@ pub struct Args {
     /// Write an SVG of the coordinates against time to this file.
     #[arg(long)]
     pub svg: Option<std::path::PathBuf>,
+    /// Show the progress bar from the start (it appears anyway after 0.5 s; only on a terminal).
+    #[arg(long, conflicts_with = "no_progress")]
+    pub progress: bool,
+    /// Never show the progress bar.
+    #[arg(long)]
+    pub no_progress: bool,
 }
 
 #[derive(serde::Serialize)]
@@ -91,12 +103,15 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let samples = (args.t_end / dt).round().max(1.0) as usize;
     let times: Vec<f64> = (0..=samples).map(|k| (k as f64 * dt).min(args.t_end)).collect();
     let opts = Options { rtol: args.rtol, atol: args.atol, ..Options::default() };
-    let mut problem = FirstOrder::new(model);
+    use std::io::IsTerminal;
+    let show = !args.no_progress && std::io::stderr().is_terminal();
+    let mut problem = Progress::new(FirstOrder::new(model), args.t_end, show, args.progress);
     let output = Output::Times(times);
     let result = match args.method {
         Method::Dopri5 => Dopri5::new(opts).solve(&mut problem, 0.0, &x0, args.t_end, output, &mut []),
         Method::Radau => Radau5::new(opts).solve(&mut problem, 0.0, &x0, args.t_end, output, &mut []),
     };
+    let problem = problem.finish();
     let sol = result.map_err(|e| Failure::Analysis(format!("simulating at V = {} m/s: {e}", args.speed)))?;
 
     if let Some(path) = &args.csv {
@@ -121,6 +136,68 @@ pub fn run(args: Args) -> Result<(), Failure> {
         return analysis::print_json(&report);
     }
     analysis::write_stdout(&summary(&sol, &coords, problem.model(), args.speed))
+}
+
+/// The problem with a progress bar driven by the time of its evaluations (per mille of
+/// `t_end`, so the bar is touched at most 1000 times).
+struct Progress<P> {
+    inner: P,
+    t_end: f64,
+    /// A terminal is there to draw on.
+    allowed: bool,
+    /// Draw from the start instead of after [`PROGRESS_DELAY`].
+    eager: bool,
+    start: std::time::Instant,
+    permille: u64,
+    bar: Option<indicatif::ProgressBar>,
+}
+
+/// Runs shorter than this show no bar.
+const PROGRESS_DELAY: std::time::Duration = std::time::Duration::from_millis(500);
+
+impl<P> Progress<P> {
+    fn new(inner: P, t_end: f64, allowed: bool, eager: bool) -> Progress<P> {
+        Progress { inner, t_end, allowed, eager, start: std::time::Instant::now(), permille: 0, bar: None }
+    }
+    /// Clears the bar and returns the problem.
+    fn finish(self) -> P {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+        self.inner
+    }
+    fn update(&mut self, t: f64) {
+        let permille = ((t / self.t_end).clamp(0.0, 1.0) * 1000.0) as u64;
+        if !self.allowed || permille <= self.permille {
+            return;
+        }
+        self.permille = permille;
+        if self.bar.is_none() && (self.eager || self.start.elapsed() >= PROGRESS_DELAY) {
+            let bar = indicatif::ProgressBar::new(1000);
+            if let Ok(style) =
+                indicatif::ProgressStyle::with_template("simulating {bar:40} {percent:>3}% [{elapsed} / ~{duration}]")
+            {
+                bar.set_style(style);
+            }
+            self.bar = Some(bar);
+        }
+        if let Some(bar) = &self.bar {
+            bar.set_position(permille);
+        }
+    }
+}
+
+impl<P: Problem> Problem for Progress<P> {
+    fn dim(&self) -> usize {
+        self.inner.dim()
+    }
+    fn rhs_into(&mut self, t: f64, x: &[f64], xdot: &mut [f64]) -> Result<(), IntegrateError> {
+        self.update(t);
+        self.inner.rhs_into(t, x, xdot)
+    }
+    fn state_name(&self, i: usize) -> String {
+        self.inner.state_name(i)
+    }
 }
 
 fn to_csv(sol: &Solution, coords: &[String]) -> String {
