@@ -40,6 +40,8 @@ enum Command {
     Lyapunov(cmd::lyapunov::Args),
     /// Integrate the nonlinear equations of motion from initial displacements (CSV, SVG, JSON).
     Simulate(cmd::simulate::Args),
+    /// Optimise suspension parameters for the stability margin, critical speed or robustness.
+    Optimize(cmd::optimize::Args),
     /// Floquet multipliers of a model with periodic (load) inputs; the periodic critical speed.
     Floquet(cmd::floquet::Args),
     /// The limit cycle (hunting) at one speed: amplitude, period, Floquet multipliers.
@@ -65,6 +67,7 @@ fn main() -> ExitCode {
         Command::Subsystems(args) => cmd::subsystems::run(args),
         Command::Lyapunov(args) => cmd::lyapunov::run(args),
         Command::Simulate(args) => cmd::simulate::run(args),
+        Command::Optimize(args) => cmd::optimize::run(args),
         Command::Floquet(args) => cmd::floquet::run(args),
         Command::LimitCycle(args) => cmd::limit_cycle::run(args),
         Command::Bifurcation(args) => cmd::bifurcation::run(args),

@@ -12,6 +12,7 @@ pub mod linear;
 pub mod limit_cycle;
 pub mod locus;
 pub mod lyapunov;
+pub mod optimize;
 pub mod reduce;
 pub mod sensitivity;
 pub mod simulate;
