@@ -59,7 +59,8 @@ pub struct StartArgs {
     /// at 1e-3, the others 0, all at rest.
     #[arg(long = "init", value_name = "NAME=VALUE", value_parser = common::parse_set)]
     pub init: Vec<(String, f64)>,
-    /// Coordinate whose upward zero crossings define the period (default: the first).
+    /// Coordinate whose upward zero crossings define the period (default: the first); with
+    /// `--method chebyshev` the coordinate whose amplitude is searched.
     #[arg(long)]
     pub section: Option<String>,
     /// Integrate this long before watching cycles, s.
@@ -173,7 +174,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
         )));
     }
     if args.method == Method::Chebyshev {
-        let report = crate::cmd::chebyshev::limit_cycle(&loaded, None, None)?;
+        let report = crate::cmd::chebyshev::limit_cycle(&loaded, args.start.section.as_deref(), None)?;
         return analysis::print(&report, args.model.json);
     }
     let model_name = loaded.model.name().to_string();

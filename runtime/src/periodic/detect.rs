@@ -325,6 +325,49 @@ mod tests {
         assert!(matches!(err, PeriodicError::NotSettled { t_max, .. } if t_max == 5.0), "{err}");
     }
 
+    /// ẋ = x², blowing up at t = 1/x0: no cycle, and the integrator's failure must come
+    /// through as it is.
+    #[derive(Clone, Debug)]
+    struct Blowup;
+    impl Problem for Blowup {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs_into(&mut self, _t: f64, x: &[f64], xdot: &mut [f64]) -> Result<(), IntegrateError> {
+            xdot[0] = x[0] * x[0];
+            Ok(())
+        }
+    }
+    impl Family for Blowup {
+        fn parameter(&self) -> f64 {
+            7.0
+        }
+        fn set_parameter(&mut self, _: f64) {}
+        fn n_amplitudes(&self) -> usize {
+            1
+        }
+    }
+
+    #[test]
+    fn integration_failure_passes_through() {
+        // x(t) = 1/(1 − t) from x0 = 1: infinite at t = 1 s, inside the 2 s transient.
+        let opts = DetectOptions { t_transient: 2.0, t_max: 4.0, ..DetectOptions::default() };
+        let err = detect(&mut Blowup, &[1.0], &opts).unwrap_err();
+        match &err {
+            PeriodicError::Integrate { parameter, stage, source } => {
+                assert_eq!((*parameter, *stage), (7.0, "transient"));
+                let t = match source {
+                    IntegrateError::StepSizeUnderflow { t, .. } | IntegrateError::NonFinite { t, .. } => *t,
+                    e => panic!("unexpected integrator error {e}"),
+                };
+                // The blow-up time, to the resolution the step-size control leaves near it.
+                assert!((t - 1.0).abs() < 1e-3, "{err}");
+            }
+            e => panic!("expected an integration error, got {e}"),
+        }
+        assert!(err.to_string().contains("integration failed (transient)"), "{err}");
+    }
+
     #[test]
     fn ramp_loses_the_subcritical_cycle_below_the_fold() {
         // Subcritical form, stable cycle r² = (1 + sqrt(1 + 4μ))/2, lost at the fold μ = −1/4.
