@@ -168,7 +168,8 @@ fn mirror_basis(n: usize, pairs: &[MirrorPair], coords: &[String]) -> Result<(Pa
         if p.sign != 1.0 && p.sign != -1.0 {
             return Err(AnalysisError::BadInput(format!("mirror pair sign must be +1 or −1, got {}", p.sign)));
         }
-        for i in [p.a, p.b] {
+        // A self-pair (`A <-> -A`) names its coordinate once.
+        for i in if p.a == p.b { vec![p.a] } else { vec![p.a, p.b] } {
             if seen[i] {
                 return Err(AnalysisError::BadInput(format!("coordinate `{}` is in two mirror pairs", coords[i])));
             }
@@ -345,6 +346,12 @@ mod tests {
         let whole = eig_linear(&chain.linear(), Vectors::None).unwrap().values;
         let dist = spectrum_distance(&whole, &all_values(&d), spectral_radius(&whole)).unwrap();
         assert!(dist < 1e-10, "{dist:e}");
+        // A self-pair `y3 <-> y3` (the models write `psic <-> -psic`) says what leaving y3
+        // out says: the same split.
+        let mut with_self = pairs.to_vec();
+        with_self.push(MirrorPair { a: 4, b: 4, sign: 1.0 });
+        let again = subsystems(&chain, Some(&with_self)).unwrap();
+        assert_eq!(again.subsystems.iter().map(|s| s.coords.len()).collect::<Vec<_>>(), [6, 4]);
     }
 
     #[test]
