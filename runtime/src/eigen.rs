@@ -470,7 +470,7 @@ pub fn right_vector(a: &DMatrix<f64>, lambda: C64) -> Result<DVector<C64>, Analy
     }
     let v = DMatrix::from_column_slice(n, 1, x.as_slice());
     let residual = column_residual(a, lambda, &v, 0, false) / norm;
-    if !(residual <= RESIDUAL_LIMIT) {
+    if residual.is_nan() || residual > RESIDUAL_LIMIT {
         return Err(not_converged(residual));
     }
     Ok(x)
