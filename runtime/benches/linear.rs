@@ -1,7 +1,9 @@
 //! Benchmarks of the linear analyses on a 36th-order rail-like system: a chain of 9 identical
 //! suspended wheelsets coupled by lateral and yaw springs and lateral dampers (the structure
 //! of a train's running gear; identical subsystems are the hard case for the QR iteration).
-//! Targets (issue 5): critical speed ≤ 5 ms, a 1000-point root locus ≤ 100 ms.
+//! Targets (issue 5): critical speed ≤ 5 ms, a 1000-point root locus ≤ 100 ms. The critical
+//! speed uses the defaults (16-point scan with trend bisection, Brent to 1e-6 relative); the
+//! locus tracks by prediction with eigenvectors only at ambiguous steps.
 
 use std::hint::black_box;
 
