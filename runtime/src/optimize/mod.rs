@@ -18,7 +18,9 @@
 //! use rail_runtime::stability::CriticalOptions;
 //! use rail_runtime::Model;
 //!
-//! // The suspended wheelset of seed 2 (hand-assembled here; a generated model works the same):
+//! // The suspended wheelset of seed 2 (hand-assembled here; a generated model of rail-models
+//! // works the same, see tests/tests/optimize.rs; it gives its bounds through `overrides`
+//! // until the emitter writes `param_bounds`):
 //! // the longitudinal axle-box stiffness kx that maximises the degree of stability at 60 m/s.
 //! let wheelset = HandModel::suspended_wheelset();
 //! let kx = wheelset.param_index("kx").unwrap();
