@@ -25,7 +25,8 @@
 //! has `|ρ| < 1`; the characteristic exponents are `μ = ln(ρ)/T` (principal complex logarithm,
 //! `Im μ` defined modulo `2π/T`), and `max Re μ = ln(max |ρ|)/T` plays the role of the margin
 //! `h_max` of [`crate::stability`]: for constant coefficients it equals `max Re λ(A)`, since then
-//! `Φ = exp(A T)` and `ρ = exp(λ T)`. For an autonomous system about a periodic orbit one
+//! `Φ = exp(A T)` and `ρ = exp(λ T)`. Multipliers below about `1e-15 · max |ρ|` (strongly damped
+//! modes over a long period) are rounding noise of Φ: their moduli and exponents carry no digits. For an autonomous system about a periodic orbit one
 //! multiplier is 1 (the direction of the flow); the verdict then counts only as orbital when
 //! that multiplier is set aside by the caller.
 //!
@@ -150,15 +151,15 @@ impl<P: Problem + ?Sized> Problem for Variational<'_, P> {
         let (xdot, phidot) = zdot.split_at_mut(n);
         self.inner.rhs_into(t, x, xdot)?;
         self.xp.copy_from_slice(x);
-        for j in 0..n {
-            let h = f64::EPSILON.cbrt() * x[j].abs().max(self.scale);
-            self.xp[j] = x[j] + h;
+        for (j, &xj) in x.iter().enumerate() {
+            let h = f64::EPSILON.cbrt() * xj.abs().max(self.scale);
+            self.xp[j] = xj + h;
             let up = self.xp[j];
             self.inner.rhs_into(t, &self.xp, &mut self.fp)?;
-            self.xp[j] = x[j] - h;
+            self.xp[j] = xj - h;
             let down = self.xp[j];
             self.inner.rhs_into(t, &self.xp, &mut self.fm)?;
-            self.xp[j] = x[j];
+            self.xp[j] = xj;
             // The representable step, not h, so that the division does not add an error.
             let width = up - down;
             for i in 0..n {
