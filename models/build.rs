@@ -40,6 +40,18 @@ fn main() {
         text.push_str(&format!("        \"{name}\" => Some(Box::new({name}::{ty}::default())),\n"));
     }
     text.push_str("        _ => None,\n    }\n}\n");
+    text.push_str("\n/// The model file a bundled model was generated from (in this crate's source directory) and\n/// the hash of the sources it was generated from (`SOURCE_HASH`).\npub fn builtin_source(name: &str) -> Option<(&'static str, u64)> {\n    match name {\n");
+    let mut by_name: Vec<(&str, String)> = outputs
+        .iter()
+        .map(|o| (o.model_name.as_str(), o.sources.first().map(|p| p.display().to_string()).unwrap_or_default()))
+        .collect();
+    by_name.sort();
+    for (name, file) in &by_name {
+        text.push_str(&format!(
+            "        \"{name}\" => Some((concat!(env!(\"CARGO_MANIFEST_DIR\"), \"/{file}\"), {name}::SOURCE_HASH)),\n"
+        ));
+    }
+    text.push_str("        _ => None,\n    }\n}\n");
     let out = PathBuf::from(std::env::var_os("OUT_DIR").expect("cargo sets OUT_DIR"));
     rail_codegen::builder::write_if_changed(&out.join("all_models.rs"), text.as_bytes()).unwrap();
 }

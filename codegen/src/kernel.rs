@@ -12,7 +12,12 @@
 //!   nodes are the temporaries, in schedule order, every other interior node is inlined into its
 //!   single user; sums are left folds in the schedule's term order (`a + (−c)·x` written
 //!   `a − c·x`, which is the same in floating point), products are left folds of their factors
-//!   with the factors of negative numeric exponent gathered into one divisor.
+//!   with the factors of negative numeric exponent gathered into one divisor;
+//! - the per-call kernels `mass` and `forcing` read no parameter-only work: every maximal
+//!   parameter-only subexpression that is not a bare parameter or number is a
+//!   [`LExpr::Cached`] value of [`KernelSet::prologue`], computed once per parameter change
+//!   (deduplicated over both kernels, in order of first use; a prologue entry may use earlier
+//!   ones). The linear kernels depend on the parameters only and are left whole.
 
 use std::collections::HashMap;
 
@@ -42,6 +47,8 @@ pub enum LExpr {
     Num(f64),
     /// Temporary k of the kernel ([`Lowered::temps`]).
     Temp(usize),
+    /// Prologue value k ([`KernelSet::prologue`]), a function of the parameters only.
+    Cached(usize),
     Add(Box<LExpr>, Box<LExpr>),
     Sub(Box<LExpr>, Box<LExpr>),
     Mul(Box<LExpr>, Box<LExpr>),
@@ -103,6 +110,9 @@ pub struct KernelSet {
     pub linear: Kernel,
     /// One per parameter, declaration order.
     pub dparam: Vec<Kernel>,
+    /// The parameter-only values the mass and forcing kernels read as [`LExpr::Cached`];
+    /// entry k may read `Cached(j)` for j < k only.
+    pub prologue: Vec<LExpr>,
 }
 
 impl KernelSet {
@@ -155,8 +165,11 @@ impl KernelSet {
         let no_velocity = |s: Slot| !matches!(s, Slot::Qd(_));
         let any = |_: Slot| true;
         let params_only = |s: Slot| matches!(s, Slot::Param(_));
-        let mass = build("mass", &[&eom.mass], &no_velocity)?;
-        let forcing = build("forcing", &[&eom.forcing], &any)?;
+        let mut mass = build("mass", &[&eom.mass], &no_velocity)?;
+        let mut forcing = build("forcing", &[&eom.forcing], &any)?;
+        let mut hoister = Hoister::default();
+        hoister.hoist(&mut mass);
+        hoister.hoist(&mut forcing);
         let lin = &eom.linear;
         let linear = build("linear", &[&lin.m, &lin.b, &lin.c], &params_only)?;
         let mut dparam = Vec::with_capacity(np);
@@ -166,7 +179,16 @@ impl KernelSet {
             check_len(&format!("∂C/∂p{p}"), dc.len(), n * n)?;
             dparam.push(build("dparam", &[dm, db, dc], &params_only)?);
         }
-        Ok(KernelSet { n, n_params: np, mass, forcing, linear, dparam })
+        Ok(KernelSet { n, n_params: np, mass, forcing, linear, dparam, prologue: hoister.prologue })
+    }
+
+    /// What the mass kernel guarantees about M: (constant: it reads no coordinate and not the
+    /// time, only parameters and prologue values; diagonal: it stores only entries (i, i)).
+    pub fn mass_structure(&self) -> (bool, bool) {
+        let constant = !self.mass.reads_any(|s| matches!(s, Slot::Q(_) | Slot::Qd(_) | Slot::Time));
+        let n1 = self.n as u32 + 1;
+        let diagonal = self.mass.lowered.outputs.iter().all(|o| o.idx % n1 == 0);
+        (constant, diagonal)
     }
 
     /// All kernels: mass, forcing, linear, then the parameter derivatives.
@@ -329,6 +351,12 @@ impl Lowerer<'_> {
     }
 
     /// `c · f1 · f2 ⋯` (c > 0), factors `b^−k` that are inlined moving to one divisor.
+    ///
+    /// The factors keep their schedule order (which is also the order of direct evaluation,
+    /// `Arena::eval`). Moving the parameter-only factors to the front would let more of each
+    /// product go to the prologue, but it changes the rounding of every product, and in sums
+    /// that cancel (the bogie's creep forces) the change reached 1.2e-11 relative, above the
+    /// 1e-12 the backends must agree to.
     fn product(&self, c: f64, factors: &[ExprId]) -> LExpr {
         let mut num: Option<LExpr> = (c != 1.0).then_some(LExpr::Num(c));
         let mut den: Option<LExpr> = None;
@@ -360,6 +388,125 @@ impl Lowerer<'_> {
     }
 }
 
+/// Moves the parameter-only work of the per-call kernels into the prologue.
+#[derive(Default)]
+struct Hoister {
+    prologue: Vec<LExpr>,
+    /// Structural key (`Debug` text, which prints every number in round-trip form) → index.
+    index: HashMap<String, usize>,
+}
+
+/// A value that costs nothing to read: a parameter, a number or a prologue value.
+fn is_leaf(e: &LExpr) -> bool {
+    matches!(e, LExpr::Input(Slot::Param(_)) | LExpr::Num(_) | LExpr::Cached(_))
+}
+
+impl Hoister {
+    fn intern(&mut self, e: LExpr) -> LExpr {
+        if is_leaf(&e) {
+            return e;
+        }
+        let key = format!("{e:?}");
+        if let Some(&k) = self.index.get(&key) {
+            return LExpr::Cached(k);
+        }
+        self.prologue.push(e);
+        self.index.insert(key, self.prologue.len() - 1);
+        LExpr::Cached(self.prologue.len() - 1)
+    }
+
+    /// Rewrites `k`: parameter-only temporaries become prologue values (or leaves), the others
+    /// are renumbered; maximal parameter-only subexpressions become prologue values; `reads`
+    /// is recomputed.
+    fn hoist(&mut self, k: &mut Kernel) {
+        let mut temp_map: Vec<LExpr> = Vec::with_capacity(k.lowered.temps.len());
+        let mut temps = Vec::new();
+        for def in std::mem::take(&mut k.lowered.temps) {
+            let (e, fixed) = self.rewrite(&def, &temp_map);
+            if fixed {
+                let v = self.intern(e);
+                temp_map.push(v);
+            } else {
+                temp_map.push(LExpr::Temp(temps.len()));
+                temps.push(e);
+            }
+        }
+        k.lowered.temps = temps;
+        for o in &mut k.lowered.outputs {
+            let (e, fixed) = self.rewrite(&o.value, &temp_map);
+            o.value = if fixed { self.intern(e) } else { e };
+        }
+        let mut reads = Vec::new();
+        for e in k.lowered.temps.iter().chain(k.lowered.outputs.iter().map(|o| &o.value)) {
+            collect_inputs(e, &mut reads);
+        }
+        reads.sort();
+        reads.dedup();
+        k.reads = reads;
+    }
+
+    /// `e` with temporaries mapped, and whether it is parameter-only (then not yet interned:
+    /// the caller interns the maximal one).
+    fn rewrite(&mut self, e: &LExpr, temp_map: &[LExpr]) -> (LExpr, bool) {
+        let child = |this: &mut Hoister, a: &LExpr| this.rewrite(a, temp_map);
+        // A mixed node interns its parameter-only children.
+        let settle = |this: &mut Hoister, (e, fixed): (LExpr, bool), all: bool| {
+            if fixed && !all { this.intern(e) } else { e }
+        };
+        match e {
+            LExpr::Input(s) => (e.clone(), matches!(s, Slot::Param(_))),
+            LExpr::Num(_) | LExpr::Cached(_) => (e.clone(), true),
+            LExpr::Temp(k) => {
+                let v = temp_map[*k].clone();
+                let fixed = !matches!(v, LExpr::Temp(_));
+                (v, fixed)
+            }
+            LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+                let (ra, rb) = (child(self, a), child(self, b));
+                let all = ra.1 && rb.1;
+                let (a2, b2) = (bx(settle(self, ra, all)), bx(settle(self, rb, all)));
+                let node = match e {
+                    LExpr::Add(..) => LExpr::Add(a2, b2),
+                    LExpr::Sub(..) => LExpr::Sub(a2, b2),
+                    LExpr::Mul(..) => LExpr::Mul(a2, b2),
+                    LExpr::Div(..) => LExpr::Div(a2, b2),
+                    _ => LExpr::Powf(a2, b2),
+                };
+                (node, all)
+            }
+            LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
+                let ra = child(self, a);
+                let all = ra.1;
+                let a2 = bx(settle(self, ra, all));
+                let node = match e {
+                    LExpr::Neg(_) => LExpr::Neg(a2),
+                    LExpr::Powi(_, k) => LExpr::Powi(a2, *k),
+                    LExpr::Sqrt(_) => LExpr::Sqrt(a2),
+                    LExpr::Call(f, _) => LExpr::Call(*f, a2),
+                    LExpr::Table(t, _) => LExpr::Table(*t, a2),
+                    _ => unreachable!("one-operand nodes only"),
+                };
+                (node, all)
+            }
+        }
+    }
+}
+
+/// The input slots `e` reads.
+fn collect_inputs(e: &LExpr, out: &mut Vec<Slot>) {
+    match e {
+        LExpr::Input(s) => out.push(*s),
+        LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_) => {}
+        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+            collect_inputs(a, out);
+            collect_inputs(b, out);
+        }
+        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
+            collect_inputs(a, out)
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -373,6 +520,7 @@ mod tests {
                 LExpr::Input(s) => input(*s),
                 LExpr::Num(v) => *v,
                 LExpr::Temp(k) => temps[*k],
+                LExpr::Cached(_) => unreachable!("the forcing of `tiny` has no parameter-only work"),
                 LExpr::Add(a, b) => r(a) + r(b),
                 LExpr::Sub(a, b) => r(a) - r(b),
                 LExpr::Mul(a, b) => r(a) * r(b),

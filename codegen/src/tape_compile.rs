@@ -7,8 +7,11 @@
 //! places, temporaries allocated from a free list (a register is freed after its last read),
 //! so the register file stays about as small as the widest point of any kernel.
 //!
+//! The parameter prologue ([`KernelSet::prologue`]) becomes the tape's prologue block: entry k
+//! is flattened and stored into prologue register k, which the mass and forcing blocks read.
+//!
 //! After [`compile`] holds: the tape passes [`Tape::check`]; constants are deduplicated by
-//! bits, in order of first use over the kernels mass, forcing, linear, ∂/∂p.
+//! bits, in order of first use over the prologue and the kernels mass, forcing, linear, ∂/∂p.
 
 use std::collections::HashMap;
 
@@ -63,6 +66,26 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Tape {
     let table_index: HashMap<TableId, u32> = table_ids.iter().enumerate().map(|(i, &t)| (t, i as u32)).collect();
     let mut raw_blocks = Vec::new();
     let mut peak = 0u32;
+    {
+        let mut f = Flattener {
+            n_params,
+            n_coords,
+            consts: &mut consts,
+            table_index: &table_index,
+            instrs: Vec::new(),
+            free: Vec::new(),
+            next: 0,
+            temp_regs: Vec::new(),
+            temp_uses: Vec::new(),
+        };
+        for (k, e) in kernels.prologue.iter().enumerate() {
+            let r = f.expr(e);
+            f.instrs.push(Instr::Store { buf: 0, idx: k as u32, src: r.reg });
+            f.release(r);
+        }
+        peak = peak.max(f.next);
+        raw_blocks.push(f.instrs);
+    }
     for k in kernels.all() {
         let mut f = Flattener {
             n_params,
@@ -90,10 +113,20 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Tape {
         peak = peak.max(f.next);
         raw_blocks.push(f.instrs);
     }
-    // Relocate: temporaries (numbered from 0 in the raw blocks, tagged by TEMP) move behind
-    // the constants.
-    let first_temp = first_const + consts.values.len() as u32;
-    let reloc = |r: Reg| if r & TEMP != 0 { first_temp + (r & !TEMP) } else { r };
+    // Relocate: prologue values (tagged by CACHED) move behind the constants, temporaries
+    // (numbered from 0 in the raw blocks, tagged by TEMP) behind those.
+    let n_cached = kernels.prologue.len() as u32;
+    let first_cached = first_const + consts.values.len() as u32;
+    let first_temp = first_cached + n_cached;
+    let reloc = |r: Reg| {
+        if r & TEMP != 0 {
+            first_temp + (r & !TEMP)
+        } else if r & CACHED != 0 {
+            first_cached + (r & !CACHED)
+        } else {
+            r
+        }
+    };
     let mut blocks = raw_blocks.into_iter().map(|instrs| Block {
         instrs: instrs
             .into_iter()
@@ -125,6 +158,7 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Tape {
             })
             .collect(),
     });
+    let prologue = blocks.next().unwrap_or_default();
     let mass = blocks.next().unwrap_or_default();
     let forcing = blocks.next().unwrap_or_default();
     let linear = blocks.next().unwrap_or_default();
@@ -136,11 +170,25 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Tape {
             TapeTable { linear: t.interp == Interp::Linear, xs: t.xs.clone(), ys: t.ys.clone() }
         })
         .collect();
-    Tape { n_params, n_coords, consts: consts.values, n_regs: first_temp + peak, tables, mass, forcing, linear, dparam }
+    Tape {
+        n_params,
+        n_coords,
+        consts: consts.values,
+        n_cached,
+        prologue,
+        n_regs: first_temp + peak,
+        tables,
+        mass,
+        forcing,
+        linear,
+        dparam,
+    }
 }
 
 /// Tag of a temporary register before relocation.
 const TEMP: Reg = 1 << 31;
+/// Tag of a prologue register before relocation.
+const CACHED: Reg = 1 << 30;
 
 struct Consts {
     first: Reg,
@@ -186,7 +234,7 @@ struct Flattener<'a> {
 fn count_temp_uses(e: &LExpr, uses: &mut [u32]) {
     match e {
         LExpr::Temp(k) => uses[*k] += 1,
-        LExpr::Input(_) | LExpr::Num(_) => {}
+        LExpr::Input(_) | LExpr::Num(_) | LExpr::Cached(_) => {}
         LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
             count_temp_uses(a, uses);
             count_temp_uses(b, uses);
@@ -250,6 +298,7 @@ impl Flattener<'_> {
         match e {
             LExpr::Input(s) => Val { reg: self.input(*s), scratch: false, temp: None },
             LExpr::Num(v) => Val { reg: self.consts.reg(*v), scratch: false, temp: None },
+            LExpr::Cached(k) => Val { reg: CACHED | *k as Reg, scratch: false, temp: None },
             LExpr::Temp(k) => {
                 let v = self.temp_regs[*k];
                 Val { temp: Some(*k), ..v }

@@ -57,7 +57,7 @@ impl<M: rail_runtime::SecondOrder + rail_runtime::Linear> Backend for M {
 fn generated_wheelset_matches_seed_eq3_by_hand() {
     use rail_runtime::{LinearExt, Model};
     let model = wheelset_eq3::WheelsetSuspended::default();
-    let p = model.params;
+    let p = *model.params();
     assert_eq!(model.name(), "wheelset_suspended");
     assert_eq!((wheelset_eq3::Y, wheelset_eq3::PSI, wheelset_eq3::N_COORDS), (0, 1, 2));
     assert_eq!(model.speed_index(), Some(9));

@@ -11,8 +11,21 @@ include!(concat!(env!("OUT_DIR"), "/all_models.rs"));
 
 /// What a bundled model offers through a trait object: names and parameters, the nonlinear
 /// equations and the linear matrices (upcast to `&dyn Linear` etc. where a function wants one).
-pub trait Builtin: Model + SecondOrder + Linear + Send + Sync + std::fmt::Debug {}
-impl<T: Model + SecondOrder + Linear + Send + Sync + std::fmt::Debug> Builtin for T {}
+pub trait Builtin: Model + SecondOrder + Linear + Send + Sync + std::fmt::Debug {
+    /// A copy with the same parameter values (trait objects cannot be `Clone`).
+    fn clone_builtin(&self) -> Box<dyn Builtin>;
+}
+impl<T: Model + SecondOrder + Linear + Send + Sync + std::fmt::Debug + Clone + 'static> Builtin for T {
+    fn clone_builtin(&self) -> Box<dyn Builtin> {
+        Box::new(self.clone())
+    }
+}
+
+impl Clone for Box<dyn Builtin> {
+    fn clone(&self) -> Self {
+        self.clone_builtin()
+    }
+}
 
 /// Names of the bundled models, sorted (the values `--builtin NAME` accepts).
 pub fn builtin_names() -> &'static [&'static str] {
@@ -31,6 +44,24 @@ mod tests {
             assert_eq!(model.name(), name);
         }
         assert!(builtin("no_such_model").is_none());
+    }
+
+    #[test]
+    fn every_name_has_its_source_file() {
+        for &name in builtin_names() {
+            let (path, _) = builtin_source(name).unwrap_or_else(|| panic!("no source for `{name}`"));
+            let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{path}: {e}"));
+            assert!(text.contains(&format!("model {name}")), "{path} does not declare model `{name}`");
+        }
+        assert!(builtin_source("no_such_model").is_none());
+    }
+
+    #[test]
+    fn a_clone_keeps_the_parameters() {
+        let mut model = builtin("wheelset_suspended").unwrap();
+        let v = model.speed_index().unwrap();
+        model.set_param(v, 42.0);
+        assert_eq!(model.clone().param(v), 42.0);
     }
 
     #[test]

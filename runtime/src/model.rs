@@ -70,12 +70,81 @@ impl std::fmt::Display for UnknownParam {
 }
 impl std::error::Error for UnknownParam {}
 
+/// What is known about the mass matrix M(q, t) from the structure of its expressions (not from
+/// its values), so that [`crate::first_order::FirstOrder`] can solve `M q̈ = h` more cheaply.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum MassStructure {
+    /// Nothing known: factor M at every evaluation.
+    #[default]
+    General,
+    /// Only diagonal entries can be nonzero (they may depend on q and t): divide.
+    Diagonal,
+    /// M depends on the parameters only (not on q or t); parameters change only through
+    /// `&mut self`, so a factorisation stays valid until then.
+    Constant,
+    /// Both: one division per coordinate by entries that change only with the parameters.
+    ConstantDiagonal,
+}
+
+impl MassStructure {
+    /// From the two structural facts.
+    pub fn new(constant: bool, diagonal: bool) -> MassStructure {
+        match (constant, diagonal) {
+            (false, false) => MassStructure::General,
+            (false, true) => MassStructure::Diagonal,
+            (true, false) => MassStructure::Constant,
+            (true, true) => MassStructure::ConstantDiagonal,
+        }
+    }
+    pub fn is_diagonal(self) -> bool {
+        matches!(self, MassStructure::Diagonal | MassStructure::ConstantDiagonal)
+    }
+    pub fn is_constant(self) -> bool {
+        matches!(self, MassStructure::Constant | MassStructure::ConstantDiagonal)
+    }
+}
+
 /// The nonlinear equations of motion in mass-matrix form, `M(q, t) q̈ = h(q, q̇, t)`.
 pub trait SecondOrder: Model {
     /// Writes M(q, t), row-major n × n, into `m`.
     fn mass_into(&self, t: f64, q: &[f64], m: &mut [f64]);
     /// Writes h(q, q̇, t) into `h` (length n).
     fn forcing_into(&self, t: f64, q: &[f64], qd: &[f64], h: &mut [f64]);
+    /// The structure of M. A wrong claim gives wrong accelerations, so the default claims
+    /// nothing; generated models and the tape report what their mass expressions guarantee.
+    fn mass_structure(&self) -> MassStructure {
+        MassStructure::General
+    }
+}
+
+/// Every output of a model at one point, for comparing backends (generated code, the tape,
+/// direct evaluation): sets the parameters `p` by index, then returns
+/// `[M, h, linear M, B, C, then ∂M/∂p_i, ∂B/∂p_i, ∂C/∂p_i for every parameter]`. The buffers
+/// start as NaN, so an entry a backend forgets to write shows.
+pub fn outputs_at<M: SecondOrder + Linear + ?Sized>(
+    model: &mut M,
+    p: &[f64],
+    q: &[f64],
+    qd: &[f64],
+    t: f64,
+) -> Vec<Vec<f64>> {
+    for (i, &v) in p.iter().enumerate() {
+        model.set_param(i, v);
+    }
+    let n = model.n_coords();
+    let buf = |len| vec![f64::NAN; len];
+    let (mut m, mut h) = (buf(n * n), buf(n));
+    model.mass_into(t, q, &mut m);
+    model.forcing_into(t, q, qd, &mut h);
+    let (mut lm, mut lb, mut lc) = (buf(n * n), buf(n * n), buf(n * n));
+    model.linear_into(&mut lm, &mut lb, &mut lc);
+    let mut out = vec![m, h, lm, lb, lc];
+    for i in 0..p.len() {
+        let (mut dm, mut db, mut dc) = (buf(n * n), buf(n * n), buf(n * n));
+        model.linear_param_derivative_into(i, &mut dm, &mut db, &mut dc);
+        out.extend([dm, db, dc]);
+    }
+    out
 }
 
 /// The linear equations about the undisturbed motion, `M q̈ + B q̇ + C q = 0`, at the current

@@ -6,19 +6,23 @@
 //! operation.
 //!
 //! Register file layout (all `f64`):
-//! `[params (n_params) | q (n) | q̇ (n) | t | constants | temporaries]`.
+//! `[params (n_params) | q (n) | q̇ (n) | t | constants | prologue values | temporaries]`.
 //! Inputs are loaded before each evaluation; constants are written once when the scratch is
-//! made; instructions write temporaries only. After [`Tape::check`] holds: every register an
-//! instruction reads is an input of its block or a constant or was written earlier in the same
-//! block, every write is a temporary, and every store is inside its output buffer — so a
-//! checked tape (also one read back from JSON) evaluates without panicking.
+//! made; the prologue block writes the prologue values (the parameter-only subexpressions of
+//! the mass and forcing blocks) and runs when the parameters change ([`Tape::run_prologue`]);
+//! other instructions write temporaries only. After [`Tape::check`] holds: every register an
+//! instruction reads is an input of its block or a constant or a prologue value (mass and
+//! forcing only; in the prologue only after its store) or was written earlier in the same
+//! block, every write is a temporary, the prologue stores every prologue value, and every
+//! store is inside its output buffer — so a checked tape (also one read back from JSON)
+//! evaluates without panicking.
 
 use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
 
 use crate::elementary;
-use crate::model::{Linear, Model, SecondOrder};
+use crate::model::{Linear, MassStructure, Model, SecondOrder};
 
 /// A register index.
 pub type Reg = u32;
@@ -53,7 +57,7 @@ pub enum Instr {
     Heaviside(Reg, Reg),
     /// `dst = tables[t](a)`.
     Table(Reg, Reg, u32),
-    /// `bufs[buf][idx] = src`: writes one output entry.
+    /// `bufs[buf][idx] = src`: writes one output entry (in the prologue: prologue value `idx`).
     Store {
         buf: u8,
         idx: u32,
@@ -126,6 +130,8 @@ enum Reads {
     All,
     /// params only (the linear matrices about the undisturbed motion).
     ParamsOnly,
+    /// params, and the prologue values it has stored (the prologue).
+    Prologue,
 }
 
 /// A compiled model: instruction blocks over one register file.
@@ -135,6 +141,12 @@ pub struct Tape {
     pub n_coords: u32,
     /// Values of the constant registers, in order, starting at [`Tape::const_reg`]`(0)`.
     pub consts: Vec<f64>,
+    /// Number of prologue values, from [`Tape::cached_reg`]`(0)`.
+    #[serde(default)]
+    pub n_cached: u32,
+    /// Parameter-only values of the mass and forcing blocks into the prologue registers.
+    #[serde(default)]
+    pub prologue: Block,
     /// Total number of registers.
     pub n_regs: u32,
     /// Tables referenced by [`Instr::Table`].
@@ -176,9 +188,13 @@ impl Tape {
     pub fn const_reg(&self, k: usize) -> Reg {
         self.time_reg() + 1 + k as Reg
     }
+    /// Register of prologue value k.
+    pub fn cached_reg(&self, k: usize) -> Reg {
+        self.const_reg(self.consts.len()) + k as Reg
+    }
     /// The first temporary register.
     pub fn first_temp(&self) -> Reg {
-        self.const_reg(self.consts.len())
+        self.cached_reg(self.n_cached as usize)
     }
     /// Number of instructions over all blocks.
     pub fn len(&self) -> usize {
@@ -189,15 +205,14 @@ impl Tape {
     }
 
     fn blocks(&self) -> impl Iterator<Item = (String, &Block, Reads)> {
-        [("mass".to_string(), &self.mass, Reads::NoVelocity), ("forcing".to_string(), &self.forcing, Reads::All)]
-            .into_iter()
-            .chain(std::iter::once(("linear".to_string(), &self.linear, Reads::ParamsOnly)))
-            .chain(
-                self.dparam
-                    .iter()
-                    .enumerate()
-                    .map(|(p, b)| (format!("parameter derivative {p}"), b, Reads::ParamsOnly)),
-            )
+        [
+            ("prologue".to_string(), &self.prologue, Reads::Prologue),
+            ("mass".to_string(), &self.mass, Reads::NoVelocity),
+            ("forcing".to_string(), &self.forcing, Reads::All),
+        ]
+        .into_iter()
+        .chain(std::iter::once(("linear".to_string(), &self.linear, Reads::ParamsOnly)))
+        .chain(self.dparam.iter().enumerate().map(|(p, b)| (format!("parameter derivative {p}"), b, Reads::ParamsOnly)))
     }
 
     /// Checks the invariants in the module doc, so that evaluation cannot index out of bounds
@@ -222,18 +237,26 @@ impl Tape {
                 Reads::NoVelocity => (1, n * n),
                 Reads::All => (1, n),
                 Reads::ParamsOnly => (3, n * n),
+                Reads::Prologue => (1, self.n_cached as usize),
             };
             let input_end = match reads {
-                Reads::ParamsOnly => self.n_params,
+                Reads::ParamsOnly | Reads::Prologue => self.n_params,
                 _ => self.time_reg() + 1,
             };
+            let first_cached = self.cached_reg(0);
             let mut written = vec![false; self.n_regs as usize];
             for (k, ins) in block.instrs.iter().enumerate() {
                 for r in ins.reads().into_iter().flatten() {
                     let ok = if r < self.time_reg() + 1 {
                         r < input_end && !(reads == Reads::NoVelocity && r >= self.qd_reg(0) && r < self.time_reg())
-                    } else if r < self.first_temp() {
+                    } else if r < first_cached {
                         true
+                    } else if r < self.first_temp() {
+                        match reads {
+                            Reads::NoVelocity | Reads::All => true,
+                            Reads::Prologue => written[r as usize],
+                            Reads::ParamsOnly => false,
+                        }
                     } else {
                         r < self.n_regs && written[r as usize]
                     };
@@ -252,14 +275,33 @@ impl Tape {
                 {
                     return err(format!("{name} block, instruction {k}: no table {t}"));
                 }
-                if let Instr::Store { buf, idx, .. } = *ins
-                    && (buf as usize >= n_bufs || idx as usize >= buf_len)
-                {
-                    return err(format!("{name} block, instruction {k}: stores outside the output ({buf}, {idx})"));
+                if let Instr::Store { buf, idx, .. } = *ins {
+                    if buf as usize >= n_bufs || idx as usize >= buf_len {
+                        return err(format!("{name} block, instruction {k}: stores outside the output ({buf}, {idx})"));
+                    }
+                    if reads == Reads::Prologue {
+                        written[(first_cached + idx) as usize] = true;
+                    }
                 }
+            }
+            if reads == Reads::Prologue
+                && let Some(k) = (0..self.n_cached as usize).find(|&k| !written[self.cached_reg(k) as usize])
+            {
+                return err(format!("the prologue does not store prologue value {k}"));
             }
         }
         Ok(())
+    }
+
+    /// What the mass block guarantees: constant if it reads no coordinate, velocity or time
+    /// register (parameters, constants and prologue values only), diagonal if it stores only
+    /// entries (i, i).
+    pub fn mass_structure(&self) -> MassStructure {
+        let state = self.q_reg(0)..=self.time_reg();
+        let constant = self.mass.instrs.iter().all(|i| i.reads().into_iter().flatten().all(|r| !state.contains(&r)));
+        let n1 = self.n_coords + 1;
+        let diagonal = self.mass.instrs.iter().all(|i| !matches!(*i, Instr::Store { idx, .. } if idx % n1 != 0));
+        MassStructure::new(constant, diagonal)
     }
 
     /// A register file for this tape, with the constants in place.
@@ -283,14 +325,39 @@ impl Tape {
 
     /// Runs one block. The interpreter loop: one `match` per instruction, no allocation.
     fn run(&self, block: &Block, regs: &mut [f64], bufs: &mut [&mut [f64]]) {
-        let tables = &self.tables;
         for b in bufs.iter_mut() {
             b.fill(0.0);
         }
         for ins in &block.instrs {
+            match *ins {
+                Instr::Store { buf, idx, src } => bufs[buf as usize][idx as usize] = regs[src as usize],
+                ins => self.exec(ins, regs),
+            }
+        }
+    }
+
+    /// Loads the parameters and runs the prologue, which fills the prologue registers that the
+    /// mass and forcing blocks read. Needed once per register file and parameter change.
+    pub fn run_prologue(&self, regs: &mut [f64], params: &[f64]) {
+        let np = self.n_params as usize;
+        regs[..np].copy_from_slice(params);
+        let c0 = self.cached_reg(0) as usize;
+        for ins in &self.prologue.instrs {
+            match *ins {
+                Instr::Store { idx, src, .. } => regs[c0 + idx as usize] = regs[src as usize],
+                ins => self.exec(ins, regs),
+            }
+        }
+    }
+
+    /// One instruction other than a store.
+    #[inline(always)]
+    fn exec(&self, ins: Instr, regs: &mut [f64]) {
+        let tables = &self.tables;
+        {
             use Instr::*;
             let r = |i: Reg| i as usize;
-            match *ins {
+            match ins {
                 Add(d, a, b) => regs[r(d)] = regs[r(a)] + regs[r(b)],
                 Sub(d, a, b) => regs[r(d)] = regs[r(a)] - regs[r(b)],
                 Mul(d, a, b) => regs[r(d)] = regs[r(a)] * regs[r(b)],
@@ -311,17 +378,18 @@ impl Tape {
                 Relu(d, a) => regs[r(d)] = elementary::relu(regs[r(a)]),
                 Heaviside(d, a) => regs[r(d)] = elementary::heaviside(regs[r(a)]),
                 Table(d, a, t) => regs[r(d)] = tables[t as usize].eval(regs[r(a)]),
-                Store { buf, idx, src } => bufs[buf as usize][idx as usize] = regs[r(src)],
+                Store { .. } => unreachable!("stores are executed by the block loops"),
             }
         }
     }
 
-    /// M(q, t) into `m` (n × n row-major). `regs` from [`Tape::scratch`].
+    /// M(q, t) into `m` (n × n row-major). `regs` from [`Tape::scratch`], prepared by
+    /// [`Tape::run_prologue`] for the same `params`.
     pub fn mass_into(&self, regs: &mut [f64], params: &[f64], t: f64, q: &[f64], m: &mut [f64]) {
         self.load(regs, params, q, None, t);
         self.run(&self.mass, regs, &mut [m]);
     }
-    /// h(q, q̇, t) into `h`.
+    /// h(q, q̇, t) into `h`; `regs` as for [`Tape::mass_into`].
     pub fn forcing_into(&self, regs: &mut [f64], params: &[f64], t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
         self.load(regs, params, q, Some(qd), t);
         self.run(&self.forcing, regs, &mut [h]);
@@ -405,16 +473,21 @@ pub struct TapeModel {
     info: ModelInfo,
     tape: Tape,
     params: Vec<f64>,
+    /// The register file, its prologue values for `params` (kept so by every change).
     regs: Mutex<Vec<f64>>,
+    mass_structure: MassStructure,
 }
 
 impl Clone for TapeModel {
     fn clone(&self) -> TapeModel {
+        let mut regs = self.tape.scratch();
+        self.tape.run_prologue(&mut regs, &self.params);
         TapeModel {
             info: self.info.clone(),
             tape: self.tape.clone(),
             params: self.params.clone(),
-            regs: Mutex::new(self.tape.scratch()),
+            regs: Mutex::new(regs),
+            mass_structure: self.mass_structure,
         }
     }
 }
@@ -435,9 +508,11 @@ impl TapeModel {
         if info.speed.is_some_and(|s| s >= info.params.len()) {
             return Err(TapeError("the speed index is not a parameter".to_string()));
         }
-        let params = info.params.iter().map(|p| p.default).collect();
-        let regs = Mutex::new(tape.scratch());
-        Ok(TapeModel { info, tape, params, regs })
+        let params: Vec<f64> = info.params.iter().map(|p| p.default).collect();
+        let mut regs = tape.scratch();
+        tape.run_prologue(&mut regs, &params);
+        let mass_structure = tape.mass_structure();
+        Ok(TapeModel { info, tape, params, regs: Mutex::new(regs), mass_structure })
     }
     pub fn info(&self) -> &ModelInfo {
         &self.info
@@ -483,6 +558,8 @@ impl Model for TapeModel {
     }
     fn set_param(&mut self, i: usize, value: f64) {
         self.params[i] = value;
+        let regs = self.regs.get_mut().unwrap_or_else(|poisoned| poisoned.into_inner());
+        self.tape.run_prologue(regs, &self.params);
     }
     fn speed_index(&self) -> Option<usize> {
         self.info.speed
@@ -498,6 +575,9 @@ impl SecondOrder for TapeModel {
     }
     fn forcing_into(&self, t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
         self.tape.forcing_into(&mut self.regs(), &self.params, t, q, qd, h);
+    }
+    fn mass_structure(&self) -> MassStructure {
+        self.mass_structure
     }
 }
 
@@ -524,6 +604,8 @@ mod tests {
             n_params: 2,
             n_coords: 1,
             consts: vec![1.0],
+            n_cached: 0,
+            prologue: Block::default(),
             n_regs: 10,
             tables: Vec::new(),
             mass: Block { instrs: vec![Powi(6, 2, 2), Add(7, 5, 6), Store { buf: 0, idx: 0, src: 7 }] },
@@ -579,6 +661,61 @@ mod tests {
         assert_eq!((lin.m[(0, 0)], lin.b[(0, 0)], lin.c[(0, 0)]), (1.0, 0.5, 3.0));
         let dk = crate::LinearExt::linear_param_derivative(&model, 0);
         assert_eq!((dk.m[(0, 0)], dk.b[(0, 0)], dk.c[(0, 0)]), (0.0, 0.0, 1.0));
+    }
+
+    /// The oscillator with M = 1 and h = k² q, k² a prologue value: registers 0 k, 1 c, 2 q,
+    /// 3 q̇, 4 t, 5 the constant 1, 6 the prologue value, temporaries from 7.
+    fn with_prologue() -> Tape {
+        use Instr::*;
+        Tape {
+            consts: vec![1.0],
+            n_cached: 1,
+            prologue: Block { instrs: vec![Mul(7, 0, 0), Store { buf: 0, idx: 0, src: 7 }] },
+            n_regs: 9,
+            mass: Block { instrs: vec![Store { buf: 0, idx: 0, src: 5 }] },
+            forcing: Block { instrs: vec![Mul(7, 6, 2), Store { buf: 0, idx: 0, src: 7 }] },
+            ..oscillator()
+        }
+    }
+
+    #[test]
+    fn prologue_values_follow_every_parameter_change() {
+        let mut model = TapeModel::new(info(), with_prologue()).unwrap();
+        let mut h = [0.0];
+        // Default k = 4: h = 16 q, exact.
+        model.forcing_into(0.0, &[0.5], &[0.0], &mut h);
+        assert_eq!(h[0], 8.0);
+        model.set_param_by_name("k", 3.0).unwrap();
+        model.forcing_into(0.0, &[0.5], &[0.0], &mut h);
+        assert_eq!(h[0], 4.5);
+        // A clone has its own register file, prepared for its parameters.
+        let copy = model.clone();
+        copy.forcing_into(0.0, &[2.0], &[0.0], &mut h);
+        assert_eq!(h[0], 18.0);
+        // M = 1 reads no state: constant; it stores (0, 0) only: diagonal.
+        assert_eq!(model.mass_structure(), MassStructure::ConstantDiagonal);
+        assert_eq!(TapeModel::new(info(), oscillator()).unwrap().mass_structure(), MassStructure::Diagonal);
+    }
+
+    #[test]
+    fn check_rejects_prologue_values_read_out_of_place() {
+        // A prologue that does not store its value.
+        let mut t = with_prologue();
+        t.prologue.instrs.pop();
+        assert!(t.check().unwrap_err().0.contains("does not store prologue value 0"));
+        // The linear block may not read prologue values (register 6).
+        let mut t = with_prologue();
+        t.linear.instrs.push(Instr::Store { buf: 0, idx: 0, src: 6 });
+        assert!(t.check().unwrap_err().0.contains("linear block"));
+        // The prologue reads its value only after storing it.
+        let mut t = with_prologue();
+        t.prologue.instrs.insert(0, Instr::Neg(8, 6));
+        assert!(t.check().unwrap_err().0.contains("prologue block, instruction 0"));
+        // Inputs other than parameters are not the prologue's (q is register 2).
+        let mut t = with_prologue();
+        t.prologue.instrs.insert(0, Instr::Neg(8, 2));
+        assert!(t.check().is_err());
+        assert!(with_prologue().check().is_ok());
     }
 
     #[test]

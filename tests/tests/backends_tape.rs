@@ -9,7 +9,7 @@ use rail_codegen::eom::Eom;
 use rail_codegen::mechanics::{self, DeriveOptions};
 use rail_codegen::sym::ExprId;
 use rail_codegen::tape_compile::tape_model_from_eom;
-use rail_runtime::{Linear, SecondOrder};
+use rail_runtime::model::outputs_at;
 
 fn models() -> Vec<PathBuf> {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models");
@@ -55,27 +55,6 @@ fn direct(eom: &Eom, p: &[f64], q: &[f64], qd: &[f64], t: f64) -> Vec<Vec<f64>> 
     out
 }
 
-fn through_traits<M: SecondOrder + Linear>(model: &mut M, p: &[f64], q: &[f64], qd: &[f64], t: f64) -> Vec<Vec<f64>> {
-    for (i, &v) in p.iter().enumerate() {
-        model.set_param(i, v);
-    }
-    let n = model.n_coords();
-    // NaN-filled, so an entry the backend forgets to write shows.
-    let buf = |len| vec![f64::NAN; len];
-    let (mut m, mut h) = (buf(n * n), buf(n));
-    model.mass_into(t, q, &mut m);
-    model.forcing_into(t, q, qd, &mut h);
-    let (mut lm, mut lb, mut lc) = (buf(n * n), buf(n * n), buf(n * n));
-    model.linear_into(&mut lm, &mut lb, &mut lc);
-    let mut out = vec![m, h, lm, lb, lc];
-    for i in 0..p.len() {
-        let (mut dm, mut db, mut dc) = (buf(n * n), buf(n * n), buf(n * n));
-        model.linear_param_derivative_into(i, &mut dm, &mut db, &mut dc);
-        out.extend([dm, db, dc]);
-    }
-    out
-}
-
 /// Largest difference relative to max(|a|, |b|, 1e-12 · the largest entry of the same matrix);
 /// the floor keeps entries that cancel to rounding noise from being compared with themselves.
 fn max_rel_diff(a: &[Vec<f64>], b: &[Vec<f64>]) -> f64 {
@@ -115,7 +94,7 @@ fn tape_agrees_with_direct_evaluation_for_every_model() {
             let qd: Vec<f64> = (0..n).map(|_| rng.uniform(-0.1, 0.1)).collect();
             let t = rng.uniform(0.0, 5.0);
             let a = direct(&eom, &p, &q, &qd, t);
-            let b = through_traits(&mut tape, &p, &q, &qd, t);
+            let b = outputs_at(&mut tape, &p, &q, &qd, t);
             worst = worst.max(max_rel_diff(&a, &b));
         }
         println!(

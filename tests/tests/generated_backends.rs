@@ -119,3 +119,27 @@ fn generated_and_tape_agree_on_every_model() {
         }
     }
 }
+
+/// The mass-matrix structure both backends report, against the models' mass matrices by hand:
+/// the wheelset's M = diag(m, J) (seed wheelset-lyapunov-stability eq. 3) is constant and
+/// diagonal; the car's body and frames carry J_y sin²φ + J_z cos²φ in yaw (the yaw axis tilts
+/// with the roll angle φ), diagonal but not constant; every model agrees between backends.
+#[test]
+fn generated_and_tape_report_the_same_mass_structure() {
+    use rail_runtime::model::MassStructure;
+    for path in model_files() {
+        let loaded = rail_dsl::load(&path).unwrap_or_else(|r| panic!("{}", r.render()));
+        let name = loaded.model.name.clone();
+        let tape = rail_codegen::tape_model(&loaded.model).unwrap_or_else(|d| panic!("{name}: tape: {d:?}"));
+        let generated = rail_models::builtin(&name).unwrap_or_else(|| panic!("{name} is not in rail-models"));
+        assert_eq!(generated.mass_structure(), tape.mass_structure(), "{name}");
+        let want = match name.as_str() {
+            "wheelset_suspended" => Some(MassStructure::ConstantDiagonal),
+            "car_passenger" => Some(MassStructure::Diagonal),
+            _ => None,
+        };
+        if let Some(want) = want {
+            assert_eq!(generated.mass_structure(), want, "{name}");
+        }
+    }
+}

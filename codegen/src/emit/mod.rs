@@ -7,7 +7,11 @@
 //! `rail_runtime::{Model, SecondOrder, Linear}` with straight-line functions that write into
 //! the caller's slices and never allocate. Each function prints one lowered kernel
 //! ([`crate::kernel`]): the schedule's shared nodes as `let` temporaries, every other node
-//! inline, the same operations in the same order as the tape. Output is deterministic: it
+//! inline, the same operations in the same order as the tape. The parameter-only work of
+//! `mass_into` and `forcing_into` (the kernels' prologue) is a `[f64; K]` array in the model,
+//! recomputed by every parameter change (`new`, `set_param`, `set_params`), so the parameters
+//! are private behind `params()`. The mass matrix' structure (diagonal, constant) is reported
+//! through `SecondOrder::mass_structure`. Output is deterministic: it
 //! depends only on the model (no hash-map order, no paths beyond those in the model).
 //!
 //! The generator never touches the file system: build.rs (`Builder`), the proc macro and the
@@ -76,7 +80,7 @@ pub fn source_hash(model: &ir::Model) -> u64 {
 pub fn generate_eom(eom: &Eom) -> Result<TokenStream, Vec<Diagnostic>> {
     let kernels = KernelSet::new(eom)?;
     let names = Names::new(&eom.model)?;
-    Ok(Emitter { model: &eom.model, eom, kernels: &kernels, names: &names }.module())
+    Ok(Emitter { model: &eom.model, eom, kernels: &kernels, names: &names, in_prologue: Default::default() }.module())
 }
 
 /// Rust identifiers for the model's names.
@@ -94,7 +98,8 @@ fn ident(name: &str) -> Option<Ident> {
 }
 
 /// Names the generated items use; coordinate constants may not take these.
-const RESERVED_CONSTS: [&str; 6] = ["N_COORDS", "N_PARAMS", "COORD_NAMES", "COORD_UNITS", "PARAM_NAMES", "PARAM_UNITS"];
+const RESERVED_CONSTS: [&str; 8] =
+    ["N_COORDS", "N_PARAMS", "N_PROLOGUE", "SOURCE_HASH", "COORD_NAMES", "COORD_UNITS", "PARAM_NAMES", "PARAM_UNITS"];
 
 impl Names {
     fn new(model: &ir::Model) -> Result<Names, Vec<Diagnostic>> {
@@ -206,6 +211,30 @@ fn float_typed(v: f64) -> TokenStream {
     }
 }
 
+/// `e` reads a parameter.
+fn reads_param(e: &LExpr) -> bool {
+    match e {
+        LExpr::Input(s) => matches!(s, Slot::Param(_)),
+        LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_) => false,
+        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+            reads_param(a) || reads_param(b)
+        }
+        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => reads_param(a),
+    }
+}
+
+/// `e` reads a prologue value.
+fn uses_cached(e: &LExpr) -> bool {
+    match e {
+        LExpr::Cached(_) => true,
+        LExpr::Input(_) | LExpr::Num(_) | LExpr::Temp(_) => false,
+        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+            uses_cached(a) || uses_cached(b)
+        }
+        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => uses_cached(a),
+    }
+}
+
 /// Precedence of a printed expression: how tightly it binds.
 #[derive(Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 enum Prec {
@@ -221,6 +250,9 @@ struct Emitter<'a> {
     eom: &'a Eom,
     kernels: &'a KernelSet,
     names: &'a Names,
+    /// Printing the prologue function, where prologue value k is the local `k{k}` (elsewhere
+    /// it is `d[k]`, `d` the model's prologue array).
+    in_prologue: std::cell::Cell<bool>,
 }
 
 fn doc(text: &str) -> TokenStream {
@@ -279,6 +311,15 @@ impl Emitter<'_> {
             LExpr::Temp(k) => {
                 let t = format_ident!("t{}", k);
                 (quote!(#t), Prec::Atom)
+            }
+            LExpr::Cached(k) => {
+                if self.in_prologue.get() {
+                    let v = format_ident!("k{}", k);
+                    (quote!(#v), Prec::Atom)
+                } else {
+                    let k = int(*k);
+                    (quote!(d[#k]), Prec::Atom)
+                }
             }
             // Left folds: the left operand may be of the same level, the right one may not
             // (`a - (b + c)` keeps its parentheses, and so does `a + (b + c)`, whose order of
@@ -364,6 +405,10 @@ impl Emitter<'_> {
         let mut out = TokenStream::new();
         if k.reads_any(|s| matches!(s, Slot::Param(_))) {
             out.extend(quote!(let p = &self.params;));
+        }
+        let cached = |e: &LExpr| uses_cached(e);
+        if k.lowered.temps.iter().any(cached) || k.lowered.outputs.iter().any(|o| cached(&o.value)) {
+            out.extend(quote!(let d = &self.prologue;));
         }
         for (i, t) in k.lowered.temps.iter().enumerate() {
             let name = format_ident!("t{}", i);
@@ -522,6 +567,30 @@ impl Emitter<'_> {
             });
         }
 
+        let hash = Literal::u64_unsuffixed(source_hash(m));
+        // The prologue: parameter-only values of mass_into and forcing_into.
+        let n_pro = int(k.prologue.len());
+        self.in_prologue.set(true);
+        let pro_lets = k.prologue.iter().enumerate().map(|(i, e)| {
+            let v = format_ident!("k{}", i);
+            let (e, _) = self.expr(e);
+            quote!(let #v = #e;)
+        });
+        let pro_lets: Vec<TokenStream> = pro_lets.collect();
+        self.in_prologue.set(false);
+        let pro_vals = (0..k.prologue.len()).map(|i| format_ident!("k{}", i));
+        let pro_arg = if k.prologue.iter().any(reads_param) { format_ident!("p") } else { format_ident!("_p") };
+        let (constant, diagonal) = k.mass_structure();
+        let structure = format_ident!(
+            "{}",
+            match (constant, diagonal) {
+                (false, false) => "General",
+                (false, true) => "Diagonal",
+                (true, false) => "Constant",
+                (true, true) => "ConstantDiagonal",
+            }
+        );
+
         let title = if m.title.is_empty() { m.name.clone() } else { m.title.clone() };
         let params_doc = doc(&format!("Parameters of `{}`, SI units; `Default` gives the file's values.", m.name));
         let model_doc = doc(&format!(
@@ -559,6 +628,7 @@ impl Emitter<'_> {
                             #(#set_arms)*
                             _ => panic!(#range_i),
                         }
+                        self.prologue = prologue(&self.params);
                     }
                 },
                 quote! {
@@ -616,19 +686,50 @@ impl Emitter<'_> {
                 }
             }
 
+            /// FNV-1a 64 hash of the model's source files this code was generated from (as in the
+            /// header), so a caller holding the source can tell whether the two still match.
+            #dead pub const SOURCE_HASH: u64 = #hash;
+            /// Number of parameter-only values of `mass_into` and `forcing_into` kept in the model.
+            #dead pub const N_PROLOGUE: usize = #n_pro;
+
+            /// The parameter-only subexpressions of `mass_into` and `forcing_into`, evaluated once
+            /// per parameter change (the same values, in the same order, as the tape's prologue).
+            #lints
+            fn prologue(#pro_arg: &Params) -> [f64; N_PROLOGUE] {
+                #(#pro_lets)*
+                [#(#pro_vals),*]
+            }
+
             #model_doc
-            #[derive(Clone, Debug, Default, PartialEq)]
+            #[derive(Clone, Debug, PartialEq)]
             #dead
             pub struct #ty {
                 /// Current parameter values.
-                pub params: Params,
+                params: Params,
+                /// `prologue(&params)`, kept current by every parameter change.
+                prologue: [f64; N_PROLOGUE],
+            }
+
+            #lints
+            impl Default for #ty {
+                fn default() -> Self {
+                    #ty::new(Params::default())
+                }
             }
 
             #lints
             impl #ty {
                 /// The model with the given parameter values.
                 pub fn new(params: Params) -> Self {
-                    #ty { params }
+                    #ty { params, prologue: prologue(&params) }
+                }
+                /// Current parameter values.
+                pub fn params(&self) -> &Params {
+                    &self.params
+                }
+                /// Replaces all parameter values.
+                pub fn set_params(&mut self, params: Params) {
+                    *self = #ty::new(params);
                 }
                 #dfns
             }
@@ -669,6 +770,9 @@ impl Emitter<'_> {
                 }
                 fn forcing_into(&self, #f_t: f64, #f_q: &[f64], #f_qd: &[f64], h: &mut [f64]) {
                     #forcing_body
+                }
+                fn mass_structure(&self) -> ::rail_runtime::model::MassStructure {
+                    ::rail_runtime::model::MassStructure::#structure
                 }
             }
 

@@ -224,33 +224,9 @@ pub fn eval_direct(eom: &Eom, p: &[f64], q: &[f64], qd: &[f64], t: f64) -> Vec<V
     out
 }
 
-/// The same outputs through the runtime traits.
-pub fn eval_traits<M: rail_runtime::SecondOrder + rail_runtime::Linear>(
-    model: &mut M,
-    p: &[f64],
-    q: &[f64],
-    qd: &[f64],
-    t: f64,
-) -> Vec<Vec<f64>> {
-    for (i, &v) in p.iter().enumerate() {
-        model.set_param(i, v);
-    }
-    let n = model.n_coords();
-    // Buffers start as NaN so an entry the backend forgot to write shows.
-    let buf = |len| vec![f64::NAN; len];
-    let (mut m, mut h) = (buf(n * n), buf(n));
-    model.mass_into(t, q, &mut m);
-    model.forcing_into(t, q, qd, &mut h);
-    let (mut lm, mut lb, mut lc) = (buf(n * n), buf(n * n), buf(n * n));
-    model.linear_into(&mut lm, &mut lb, &mut lc);
-    let mut out = vec![m, h, lm, lb, lc];
-    for i in 0..p.len() {
-        let (mut dm, mut db, mut dc) = (buf(n * n), buf(n * n), buf(n * n));
-        model.linear_param_derivative_into(i, &mut dm, &mut db, &mut dc);
-        out.extend([dm, db, dc]);
-    }
-    out
-}
+/// The same outputs through the runtime traits (one helper for every backend comparison).
+#[allow(unused_imports)]
+pub use rail_runtime::model::outputs_at as eval_traits;
 
 /// Largest relative difference between two evaluations, entry by entry, against
 /// max(|a|, |b|, floor · largest entry of that matrix): an entry that cancels to almost zero is

@@ -177,12 +177,51 @@ impl Params {
         }
     }
 }
+/// FNV-1a 64 hash of the model's source files this code was generated from (as in the
+/// header), so a caller holding the source can tell whether the two still match.
+#[allow(dead_code)]
+pub const SOURCE_HASH: u64 = 6778556519802141726;
+/// Number of parameter-only values of `mass_into` and `forcing_into` kept in the model.
+#[allow(dead_code)]
+pub const N_PROLOGUE: usize = 6;
+/// The parameter-only subexpressions of `mass_into` and `forcing_into`, evaluated once
+/// per parameter change (the same values, in the same order, as the tape's prologue).
+#[allow(
+    dead_code,
+    non_snake_case,
+    clippy::approx_constant,
+    clippy::too_many_lines,
+    clippy::unreadable_literal
+)]
+fn prologue(p: &Params) -> [f64; N_PROLOGUE] {
+    let k0 = p.m * p.d;
+    let k1 = p.J.sqrt();
+    let k2 = p.V.sqrt();
+    let k3 = p.V.ln();
+    let k4 = p.b.powf(1.5);
+    let k5 = p.m.powi(2);
+    [k0, k1, k2, k3, k4, k5]
+}
 /// Wheelset with axle-box suspension (seed eq. 3): the equations of motion derived from model `wheelset_suspended`, M(q, t) q̈ = h(q, q̇, t), and the linear equations M q̈ + B q̇ + C q = 0 about the undisturbed motion.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 #[allow(dead_code)]
 pub struct WheelsetSuspended {
     /// Current parameter values.
-    pub params: Params,
+    params: Params,
+    /// `prologue(&params)`, kept current by every parameter change.
+    prologue: [f64; N_PROLOGUE],
+}
+#[allow(
+    dead_code,
+    non_snake_case,
+    clippy::approx_constant,
+    clippy::too_many_lines,
+    clippy::unreadable_literal
+)]
+impl Default for WheelsetSuspended {
+    fn default() -> Self {
+        WheelsetSuspended::new(Params::default())
+    }
 }
 #[allow(
     dead_code,
@@ -194,7 +233,18 @@ pub struct WheelsetSuspended {
 impl WheelsetSuspended {
     /// The model with the given parameter values.
     pub fn new(params: Params) -> Self {
-        WheelsetSuspended { params }
+        WheelsetSuspended {
+            params,
+            prologue: prologue(&params),
+        }
+    }
+    /// Current parameter values.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Replaces all parameter values.
+    pub fn set_params(&mut self, params: Params) {
+        *self = WheelsetSuspended::new(params);
     }
     /// ∂M/∂m, ∂B/∂m, ∂C/∂m.
     fn dlinear_d_m(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
@@ -355,6 +405,7 @@ impl ::rail_runtime::Model for WheelsetSuspended {
                 )
             }
         }
+        self.prologue = prologue(&self.params);
     }
     fn speed_index(&self) -> Option<usize> {
         Some(9)
@@ -370,26 +421,30 @@ impl ::rail_runtime::Model for WheelsetSuspended {
 impl ::rail_runtime::SecondOrder for WheelsetSuspended {
     fn mass_into(&self, _t: f64, q: &[f64], m: &mut [f64]) {
         let p = &self.params;
-        let t0 = p.m * p.d * q[Y] * q[PSI].cos();
+        let d = &self.prologue;
+        let t0 = d[0] * q[Y] * q[PSI].cos();
         m[0] = p.m + p.J * q[PSI].sin().powi(2);
         m[1] = t0;
         m[2] = t0;
-        m[3] = p.J + p.J.sqrt() * q[Y].tanh();
+        m[3] = p.J + d[1] * q[Y].tanh();
     }
     fn forcing_into(&self, t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
         let p = &self.params;
+        let d = &self.prologue;
         let t0 = q[PSI].sin();
         h[0] = -::rail_runtime::elementary::table_step(&TABLE_1_X, &TABLE_1_Y, q[Y])
             - p.gamma
                 * ::rail_runtime::elementary::table_linear(&TABLE_0_X, &TABLE_0_Y, q[Y])
                 / p.r0 - p.ky * ::rail_runtime::elementary::relu(q[Y]) - qd[Y].abs()
-            - (p.V * t).sin() - p.kx.powf(q[Y])
-            - p.f * (qd[Y] / p.V - q[PSI]) / p.V.sqrt();
+            - (p.V * t).sin() - p.kx.powf(q[Y]) - p.f * (qd[Y] / p.V - q[PSI]) / d[2];
         h[1] = t0.powi(2)
             + ::rail_runtime::elementary::heaviside(qd[PSI]) * qd[PSI].atan()
-                * q[Y].exp() * p.V.ln()
-            + ::rail_runtime::elementary::sign(q[PSI]) * q[PSI].tan() * p.b.powf(1.5)
-                / p.m.powi(2) + p.d * t0 * q[PSI].cos();
+                * q[Y].exp() * d[3]
+            + ::rail_runtime::elementary::sign(q[PSI]) * q[PSI].tan() * d[4] / d[5]
+            + p.d * t0 * q[PSI].cos();
+    }
+    fn mass_structure(&self) -> ::rail_runtime::model::MassStructure {
+        ::rail_runtime::model::MassStructure::General
     }
 }
 #[allow(

@@ -165,12 +165,51 @@ impl Params {
         }
     }
 }
+/// FNV-1a 64 hash of the model's source files this code was generated from (as in the
+/// header), so a caller holding the source can tell whether the two still match.
+#[allow(dead_code)]
+pub const SOURCE_HASH: u64 = 6778556519802141726;
+/// Number of parameter-only values of `mass_into` and `forcing_into` kept in the model.
+#[allow(dead_code)]
+pub const N_PROLOGUE: usize = 6;
+/// The parameter-only subexpressions of `mass_into` and `forcing_into`, evaluated once
+/// per parameter change (the same values, in the same order, as the tape's prologue).
+#[allow(
+    dead_code,
+    non_snake_case,
+    clippy::approx_constant,
+    clippy::too_many_lines,
+    clippy::unreadable_literal
+)]
+fn prologue(p: &Params) -> [f64; N_PROLOGUE] {
+    let k0 = p.V.powi(-1);
+    let k1 = 2.0 * p.f;
+    let k2 = 2.0 * p.ky;
+    let k3 = 2.0 * p.d * p.f;
+    let k4 = 2.0 * p.kx;
+    let k5 = p.b.powi(2);
+    [k0, k1, k2, k3, k4, k5]
+}
 /// Wheelset with axle-box suspension (seed eq. 3): the equations of motion derived from model `wheelset_suspended`, M(q, t) q̈ = h(q, q̇, t), and the linear equations M q̈ + B q̇ + C q = 0 about the undisturbed motion.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 #[allow(dead_code)]
 pub struct WheelsetSuspended {
     /// Current parameter values.
-    pub params: Params,
+    params: Params,
+    /// `prologue(&params)`, kept current by every parameter change.
+    prologue: [f64; N_PROLOGUE],
+}
+#[allow(
+    dead_code,
+    non_snake_case,
+    clippy::approx_constant,
+    clippy::too_many_lines,
+    clippy::unreadable_literal
+)]
+impl Default for WheelsetSuspended {
+    fn default() -> Self {
+        WheelsetSuspended::new(Params::default())
+    }
 }
 #[allow(
     dead_code,
@@ -182,7 +221,18 @@ pub struct WheelsetSuspended {
 impl WheelsetSuspended {
     /// The model with the given parameter values.
     pub fn new(params: Params) -> Self {
-        WheelsetSuspended { params }
+        WheelsetSuspended {
+            params,
+            prologue: prologue(&params),
+        }
+    }
+    /// Current parameter values.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+    /// Replaces all parameter values.
+    pub fn set_params(&mut self, params: Params) {
+        *self = WheelsetSuspended::new(params);
     }
     /// ∂M/∂m, ∂B/∂m, ∂C/∂m.
     fn dlinear_d_m(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
@@ -335,6 +385,7 @@ impl ::rail_runtime::Model for WheelsetSuspended {
                 )
             }
         }
+        self.prologue = prologue(&self.params);
     }
     fn speed_index(&self) -> Option<usize> {
         Some(9)
@@ -356,10 +407,13 @@ impl ::rail_runtime::SecondOrder for WheelsetSuspended {
     }
     fn forcing_into(&self, _t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
         let p = &self.params;
-        let t0 = p.V.powi(-1);
-        h[0] = -(2.0 * p.f * (qd[Y] * t0 - q[PSI])) - 2.0 * p.ky * q[Y];
-        h[1] = -(2.0 * p.d * p.f * (p.d * qd[PSI] * t0 + p.gamma * q[Y] / p.r0))
-            - 2.0 * p.kx * q[PSI] * p.b.powi(2);
+        let d = &self.prologue;
+        h[0] = -(d[1] * (qd[Y] * d[0] - q[PSI])) - d[2] * q[Y];
+        h[1] = -(d[3] * (p.d * qd[PSI] * d[0] + p.gamma * q[Y] / p.r0))
+            - d[4] * q[PSI] * d[5];
+    }
+    fn mass_structure(&self) -> ::rail_runtime::model::MassStructure {
+        ::rail_runtime::model::MassStructure::ConstantDiagonal
     }
 }
 #[allow(
