@@ -177,3 +177,45 @@ fn analysis_failure_exits_1_and_says_why() {
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("singular"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+#[test]
+fn builtin_model_gives_the_critical_speed_of_its_file() {
+    // The compiled wheelset and the file through the tape evaluate the same equations (to
+    // rounding, tests/tests/generated_backends.rs); the critical speed is refined by Brent to
+    // 1e-9 relative in both, so they agree to that.
+    let file = json(&["critical", "models/wheelset_suspended.rail", "--json"]);
+    let builtin = json(&["critical", "--builtin", "wheelset_suspended", "--json"]);
+    let (a, b) = (file["critical_speed"].as_f64().unwrap(), builtin["critical_speed"].as_f64().unwrap());
+    assert!((a - b).abs() <= 1e-9 * a, "file {a} vs builtin {b}");
+    // `--set` applies to a builtin too: with ky doubled, V_cr = sqrt(2 ky/m · d r0/γ) (seed eq. 6
+    // needs ky/m = kx b²/J, so kx doubles with it) grows by √2, to 164 m/s: above the speed
+    // bounds of the file, so the range is given.
+    let set = json(&[
+        "critical",
+        "--builtin",
+        "wheelset_suspended",
+        "--set",
+        "ky=3e6",
+        "--set",
+        "kx=1.6e6",
+        "--range",
+        "100..250",
+        "--json",
+    ]);
+    let v = set["critical_speed"].as_f64().unwrap();
+    // Brent's 1e-9 on each run; the closed forms of the two runs differ by exactly √2.
+    assert!((v - a * 2.0_f64.sqrt()).abs() < 1e-6 * v, "{v} vs √2 · {a}");
+}
+
+#[test]
+fn builtin_names_are_checked_and_exclusive_with_a_file() {
+    let out = rail(&["critical", "--builtin", "no_such_model"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no such built-in model") && err.contains("wheelset_suspended"), "{err}");
+    // FILE and --builtin together, or neither: a usage error (clap's exit code 2).
+    let out = rail(&["eig", "models/wheelset_suspended.rail", "--builtin", "wheelset_suspended"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = rail(&["eig"]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -26,7 +26,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), Failure> {
-    let mut loaded = analysis::load(&args.model, None)?;
+    let mut loaded = analysis::load_any(&args.model, None)?;
     if loaded.ir.speed.is_none() {
         return Err(Failure::BadInput(format!("error: model `{}` declares no forward speed", loaded.ir.name)));
     }

@@ -20,7 +20,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), Failure> {
-    let loaded = analysis::load(&args.model, args.speed)?;
+    let loaded = analysis::load_any(&args.model, args.speed)?;
     let report = eigenvalue_sensitivities(&loaded.model, RootSelection::LeastStable(args.roots.max(1)))
         .map_err(analysis::analysis_failure)?;
     analysis::print(&report, args.model.json)

@@ -18,7 +18,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), Failure> {
-    let loaded = analysis::load(&args.model, args.speed)?;
+    let loaded = analysis::load_any(&args.model, args.speed)?;
     let pairs: Vec<MirrorPair> = loaded
         .ir
         .mirror
