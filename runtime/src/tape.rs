@@ -328,10 +328,33 @@ impl Tape {
         for b in bufs.iter_mut() {
             b.fill(0.0);
         }
+        let tables = &self.tables;
         for ins in &block.instrs {
+            use Instr::*;
+            let r = |i: Reg| i as usize;
+            // One `match` with every instruction (the hot loop; `exec` is the prologue's).
             match *ins {
-                Instr::Store { buf, idx, src } => bufs[buf as usize][idx as usize] = regs[src as usize],
-                ins => self.exec(ins, regs),
+                Add(d, a, b) => regs[r(d)] = regs[r(a)] + regs[r(b)],
+                Sub(d, a, b) => regs[r(d)] = regs[r(a)] - regs[r(b)],
+                Mul(d, a, b) => regs[r(d)] = regs[r(a)] * regs[r(b)],
+                Div(d, a, b) => regs[r(d)] = regs[r(a)] / regs[r(b)],
+                Neg(d, a) => regs[r(d)] = -regs[r(a)],
+                Powi(d, a, k) => regs[r(d)] = regs[r(a)].powi(k),
+                Powf(d, a, b) => regs[r(d)] = regs[r(a)].powf(regs[r(b)]),
+                Sqrt(d, a) => regs[r(d)] = regs[r(a)].sqrt(),
+                Sin(d, a) => regs[r(d)] = regs[r(a)].sin(),
+                Cos(d, a) => regs[r(d)] = regs[r(a)].cos(),
+                Tan(d, a) => regs[r(d)] = regs[r(a)].tan(),
+                Exp(d, a) => regs[r(d)] = regs[r(a)].exp(),
+                Ln(d, a) => regs[r(d)] = regs[r(a)].ln(),
+                Abs(d, a) => regs[r(d)] = regs[r(a)].abs(),
+                Sign(d, a) => regs[r(d)] = elementary::sign(regs[r(a)]),
+                Tanh(d, a) => regs[r(d)] = regs[r(a)].tanh(),
+                Atan(d, a) => regs[r(d)] = regs[r(a)].atan(),
+                Relu(d, a) => regs[r(d)] = elementary::relu(regs[r(a)]),
+                Heaviside(d, a) => regs[r(d)] = elementary::heaviside(regs[r(a)]),
+                Table(d, a, t) => regs[r(d)] = tables[t as usize].eval(regs[r(a)]),
+                Store { buf, idx, src } => bufs[buf as usize][idx as usize] = regs[r(src)],
             }
         }
     }
@@ -350,8 +373,7 @@ impl Tape {
         }
     }
 
-    /// One instruction other than a store.
-    #[inline(always)]
+    /// One instruction other than a store (the prologue's loop).
     fn exec(&self, ins: Instr, regs: &mut [f64]) {
         let tables = &self.tables;
         {
