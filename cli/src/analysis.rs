@@ -86,6 +86,9 @@ impl Model for AnyModel {
     fn speed_index(&self) -> Option<usize> {
         forward!(self, m => m.speed_index())
     }
+    fn param_bounds(&self, i: usize) -> Option<(f64, f64)> {
+        forward!(self, m => m.param_bounds(i))
+    }
 }
 
 impl SecondOrder for AnyModel {

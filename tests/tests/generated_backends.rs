@@ -143,3 +143,25 @@ fn generated_and_tape_report_the_same_mass_structure() {
         }
     }
 }
+
+/// `param NAME = .. in LO .. HI` reaches both backends as `Model::param_bounds` (the optimiser's
+/// box): the same values as the IR for every parameter of every model, `None` where undeclared.
+/// Exact equality: the emitter writes the bounds as round-trip literals.
+#[test]
+fn generated_and_tape_report_the_declared_bounds() {
+    let mut declared = 0;
+    for path in model_files() {
+        let loaded = rail_dsl::load(&path).unwrap_or_else(|r| panic!("{}", r.render()));
+        let ir = &loaded.model;
+        let tape = rail_codegen::tape_model(ir).unwrap_or_else(|d| panic!("{}: tape: {d:?}", ir.name));
+        let generated = rail_models::builtin(&ir.name).unwrap_or_else(|| panic!("{} is not in rail-models", ir.name));
+        for (i, p) in ir.params.iter().enumerate() {
+            assert_eq!(generated.param_name(i), p.name, "{}", ir.name);
+            assert_eq!(generated.param_bounds(i), p.bounds, "{} {}: generated", ir.name, p.name);
+            assert_eq!(tape.param_bounds(i), p.bounds, "{} {}: tape", ir.name, p.name);
+            declared += usize::from(p.bounds.is_some());
+        }
+    }
+    // top_inverted's omega and the speed bounds of the bogie and the car at least.
+    assert!(declared >= 3, "only {declared} declared bounds found in models/");
+}

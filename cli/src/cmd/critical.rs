@@ -15,9 +15,10 @@ pub struct Args {
     /// Speed range LO..HI, m/s (default: the speed parameter's bounds, else 1..150).
     #[arg(long, value_parser = analysis::parse_range)]
     pub range: Option<(f64, f64)>,
-    /// Grid points of the scan before refinement.
-    #[arg(long, default_value_t = 60)]
-    pub samples: usize,
+    /// Grid points of the scan before refinement (default: the runtime's, 16; intervals whose
+    /// trend predicts a crossing between samples are bisected).
+    #[arg(long)]
+    pub samples: Option<usize>,
 }
 
 pub fn run(args: Args) -> Result<(), Failure> {
@@ -28,10 +29,11 @@ pub fn run(args: Args) -> Result<(), Failure> {
             loaded.ir.name
         )));
     }
+    let defaults = CriticalOptions::default();
     let opts = CriticalOptions {
         range: analysis::speed_range(&loaded.ir, args.range),
-        samples: args.samples.max(2),
-        ..CriticalOptions::default()
+        samples: args.samples.unwrap_or(defaults.samples).max(2),
+        ..defaults
     };
     let report = critical_speed(&mut loaded.model, &opts).map_err(analysis::analysis_failure)?;
     analysis::print(&report, args.model.json)

@@ -109,7 +109,7 @@ fn failure(e: OptimizeError) -> Failure {
 }
 
 pub fn run(args: Args) -> Result<(), Failure> {
-    let loaded = analysis::load(&args.model, None)?;
+    let loaded = analysis::load_any(&args.model, None)?;
     let model = &loaded.model;
     let ir = &loaded.ir;
     if args.objective == ObjectiveArg::CriticalSpeed && ir.speed.is_none() {

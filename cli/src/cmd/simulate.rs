@@ -83,7 +83,7 @@ pub fn run(args: Args) -> Result<(), Failure> {
     if !(dt.is_finite() && dt > 0.0) {
         return Err(Failure::BadInput(format!("error: `--dt {dt}`: need a finite interval > 0 s\n")));
     }
-    let loaded = analysis::load(&args.model, Some(args.speed))?;
+    let loaded = analysis::load_any(&args.model, Some(args.speed))?;
     let model = loaded.model;
     let n = model.n_coords();
     let coords = model.coord_names();

@@ -98,8 +98,17 @@ fn ident(name: &str) -> Option<Ident> {
 }
 
 /// Names the generated items use; coordinate constants may not take these.
-const RESERVED_CONSTS: [&str; 8] =
-    ["N_COORDS", "N_PARAMS", "N_PROLOGUE", "SOURCE_HASH", "COORD_NAMES", "COORD_UNITS", "PARAM_NAMES", "PARAM_UNITS"];
+const RESERVED_CONSTS: [&str; 9] = [
+    "N_COORDS",
+    "N_PARAMS",
+    "N_PROLOGUE",
+    "SOURCE_HASH",
+    "COORD_NAMES",
+    "COORD_UNITS",
+    "PARAM_NAMES",
+    "PARAM_UNITS",
+    "PARAM_BOUNDS",
+];
 
 impl Names {
     fn new(model: &ir::Model) -> Result<Names, Vec<Diagnostic>> {
@@ -461,6 +470,17 @@ impl Emitter<'_> {
         let coord_units = m.coords.iter().map(|c| c.unit.as_str());
         let param_names = m.params.iter().map(|p| p.name.as_str());
         let param_units: Vec<String> = m.params.iter().map(|p| p.dim.to_string()).collect();
+        let param_bounds: Vec<TokenStream> = m
+            .params
+            .iter()
+            .map(|p| match p.bounds {
+                Some((lo, hi)) => {
+                    let (lo, hi) = (float(lo), float(hi));
+                    quote!(Some((#lo, #hi)))
+                }
+                None => quote!(None),
+            })
+            .collect();
 
         // Params.
         let mut fields = TokenStream::new();
@@ -545,7 +565,7 @@ impl Emitter<'_> {
         let mut zero_arms = Vec::new();
         for (i, (dk, f)) in k.dparam.iter().zip(&self.names.params).enumerate() {
             if dk.lowered.outputs.is_empty() {
-                zero_arms.push(int(i));
+                zero_arms.push(i);
                 continue;
             }
             let fname = format_ident!("dlinear_d_{}", f.to_string().trim_start_matches("r#"));
@@ -558,8 +578,21 @@ impl Emitter<'_> {
             darms.extend(quote!(#i => self.#fname(dm, db, dc),));
         }
         if !zero_arms.is_empty() {
+            // Runs of consecutive indices as `a..=b`: clippy's `manual_range_patterns` rejects
+            // `9 | 10 | 11` in the generated code (deny(warnings) downstream).
+            let mut runs: Vec<(usize, usize)> = Vec::new();
+            for &i in &zero_arms {
+                match runs.last_mut() {
+                    Some((_, hi)) if *hi + 1 == i => *hi = i,
+                    _ => runs.push((i, i)),
+                }
+            }
+            let zero_pats = runs.iter().map(|&(lo, hi)| {
+                let (l, h) = (int(lo), int(hi));
+                if lo == hi { quote!(#l) } else { quote!(#l..=#h) }
+            });
             darms.extend(quote! {
-                #(#zero_arms)|* => {
+                #(#zero_pats)|* => {
                     dm.fill(0.0);
                     db.fill(0.0);
                     dc.fill(0.0);
@@ -660,6 +693,8 @@ impl Emitter<'_> {
             #dead pub const PARAM_NAMES: [&str; #np] = [#(#param_names),*];
             /// SI units of the parameters.
             #dead pub const PARAM_UNITS: [&str; #np] = [#(#param_units),*];
+            /// Optimisation bounds of the parameters (SI, from `in LO .. HI`), if declared.
+            #dead pub const PARAM_BOUNDS: [Option<(f64, f64)>; #np] = [#(#param_bounds),*];
             #tables
 
             #params_doc
@@ -756,6 +791,9 @@ impl Emitter<'_> {
                 }
                 fn param_unit(&self, i: usize) -> &str {
                     PARAM_UNITS[i]
+                }
+                fn param_bounds(&self, i: usize) -> Option<(f64, f64)> {
+                    PARAM_BOUNDS.get(i).copied().flatten()
                 }
                 #param_fns
                 fn speed_index(&self) -> Option<usize> {

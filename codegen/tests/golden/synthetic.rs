@@ -51,6 +51,20 @@ pub const PARAM_UNITS: [&str; 10] = [
     "m",
     "m/s",
 ];
+/// Optimisation bounds of the parameters (SI, from `in LO .. HI`), if declared.
+#[allow(dead_code)]
+pub const PARAM_BOUNDS: [Option<(f64, f64)>; 10] = [
+    None,
+    None,
+    None,
+    None,
+    None,
+    None,
+    Some((100000.0, 10000000.0)),
+    Some((100000.0, 10000000.0)),
+    None,
+    Some((1.0, 150.0)),
+];
 /// Breakpoints of table `profile`.
 #[allow(clippy::approx_constant)]
 const TABLE_0_X: [f64; 4] = [-0.01, 0.0, 0.004, 0.01];
@@ -367,6 +381,9 @@ impl ::rail_runtime::Model for WheelsetSuspended {
     }
     fn param_unit(&self, i: usize) -> &str {
         PARAM_UNITS[i]
+    }
+    fn param_bounds(&self, i: usize) -> Option<(f64, f64)> {
+        PARAM_BOUNDS.get(i).copied().flatten()
     }
     fn param(&self, i: usize) -> f64 {
         match i {
