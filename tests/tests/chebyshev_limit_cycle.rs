@@ -66,7 +66,7 @@ fn stable_cycle(cycles: &[AlgebraicLimitCycle]) -> &AlgebraicLimitCycle {
 
 #[test]
 fn flange_nonlinearity_is_found_with_its_gradient() {
-    let (ir, tape) = load("models/wheelset_flange.rail");
+    let (ir, tape) = load("tests/fixtures/models/cheb_flange_linear_creep.rail");
     let nls = scalar_nonlinearities(&ir).at(&params(&tape));
     assert_eq!(nls.len(), 1);
     let f = &nls[0];
@@ -87,7 +87,7 @@ fn flange_nonlinearity_is_found_with_its_gradient() {
 /// speed is asserted at 8 %. Taylor finds no cycle at any speed.
 #[test]
 fn chebyshev_amplitude_matches_the_integrated_cycle() {
-    let (ir, mut tape) = load("models/wheelset_flange.rail");
+    let (ir, mut tape) = load("tests/fixtures/models/cheb_flange_linear_creep.rail");
     let y = tape.coord_index("y").unwrap();
     let opts = LimitCycleOptions { coord: y, range: (1e-4, 0.2), points: 40, ..Default::default() };
     for (speed, bound) in [(125.0, 0.07), (130.0, 0.07), (140.0, 0.07), (150.0, 0.08)] {
