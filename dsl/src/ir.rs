@@ -315,8 +315,16 @@ pub struct Point {
 pub enum Characteristic {
     /// F = k·u.
     Linear(Expr),
-    /// No force for |u| ≤ clearance, k·(|u| − clearance)·sign(u) beyond (the flange).
-    DeadBand { clearance: Expr, stiffness: Expr },
+    /// No force for |u| ≤ clearance, k·(|u| − clearance)·sign(u) beyond (the flange). With a
+    /// smoothing length ε the corners are rounded (see dsl/LANGUAGE.md "Elements"): |x| becomes
+    /// sqrt(x² + ε²) in the dead-band potential, so the force is smooth and tends to the sharp
+    /// dead band as ε → 0.
+    DeadBand {
+        clearance: Expr,
+        stiffness: Expr,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        smoothing: Option<Expr>,
+    },
     /// Piecewise-linear F(u) through the points (u_i, F_i), SI, u strictly increasing;
     /// extrapolated linearly with the end slopes.
     Table(Vec<(f64, f64)>),

@@ -1187,14 +1187,25 @@ impl Validator<'_, '_> {
                 None
             }
             (ast::Law::DeadBand { args, span }, Some(axis)) => {
-                let spec = [("clearance", Dim::LENGTH, true), ("stiffness", Dim::STIFFNESS, true)];
+                let spec = [
+                    ("clearance", Dim::LENGTH, true),
+                    ("stiffness", Dim::STIFFNESS, true),
+                    ("smoothing", Dim::LENGTH, false),
+                ];
                 let got = self.named_args(args, &spec, "`deadband`", *span)?;
-                let (clearance, stiffness) = (got[0].clone()?, got[1].clone()?);
+                let (clearance, stiffness, smoothing) = (got[0].clone()?, got[1].clone()?, got[2].clone());
                 if clearance.eval_params(&self.param_values()) < 0.0 {
                     self.error(*span, "the clearance of a dead band must not be negative");
                     return None;
                 }
-                Some(ir::Direction::Axis(axis, ir::Characteristic::DeadBand { clearance, stiffness }))
+                if let Some(e) = &smoothing
+                    && e.eval_params(&self.param_values()) <= 0.0
+                {
+                    self.error(*span, "the smoothing length of a dead band must be positive").help =
+                        Some("leave `smoothing` out for the sharp dead band".into());
+                    return None;
+                }
+                Some(ir::Direction::Axis(axis, ir::Characteristic::DeadBand { clearance, stiffness, smoothing }))
             }
             (ast::Law::Table { rows, span }, Some(axis)) => {
                 self.table(rows, *span).map(|t| ir::Direction::Axis(axis, ir::Characteristic::Table(t)))

@@ -140,6 +140,41 @@ impl PiecewiseLinear {
 
 /// The extension of an element along one axis of its second point's frame, measured from the
 /// undisturbed place.
+/// Π(u) of a dead band: ½ k relu(|u| − c)², relu(x) = (x + |x|)/2, zero inside the clearance,
+/// so F = Π'(u) = k (|u| − c)₊ sign u. With a smoothing length ε both absolute values become
+/// sqrt(x² + ε²): the force is then smooth and odd, its slope at u = 0 is O(k ε²/c²) and it
+/// differs from the sharp dead band by at most O(k ε).
+pub fn deadband_potential(
+    ctx: &mut Ctx,
+    u: ExprId,
+    clearance: &ir::Expr,
+    stiffness: &ir::Expr,
+    smoothing: Option<&ir::Expr>,
+) -> ExprId {
+    let c = ctx.lower(clearance);
+    let k = ctx.lower(stiffness);
+    let eps2 = smoothing.map(|e| {
+        let e = ctx.lower(e);
+        ctx.a.powi(e, 2)
+    });
+    let abs = |ctx: &mut Ctx, x: ExprId| match eps2 {
+        None => ctx.a.func(Func::Abs, x),
+        Some(e2) => {
+            let x2 = ctx.a.powi(x, 2);
+            let s = ctx.a.add2(x2, e2);
+            ctx.a.sqrt(s)
+        }
+    };
+    let au = abs(ctx, u);
+    let x = ctx.a.sub(au, c);
+    let ax = abs(ctx, x);
+    let s = ctx.a.add2(x, ax);
+    let relu = ctx.a.scale(0.5, s);
+    let r2 = ctx.a.powi(relu, 2);
+    let p = ctx.a.mul2(k, r2);
+    ctx.a.scale(0.5, p)
+}
+
 pub fn extension(ctx: &mut Ctx, kin: &[BodyKin], el: &ir::Element, axis: usize) -> ExprId {
     let (ra, _) = kin::point(ctx, kin, &el.a);
     let (rb, frame_b) = kin::point(ctx, kin, &el.b);
@@ -211,19 +246,11 @@ pub fn energies(ctx: &mut Ctx, kin: &[BodyKin]) -> Result<Raw, Vec<Diagnostic>> 
                     let p = ctx.a.mul2(c, ud2);
                     ctx.a.scale(0.5, p)
                 }
-                (ir::ElementKind::Spring, None, Some(ir::Characteristic::DeadBand { clearance, stiffness })) => {
-                    // Π = ½ k relu(|u| − c)², relu(x) = (x + |x|)/2: zero inside the clearance.
-                    let c = ctx.lower(clearance);
-                    let k = ctx.lower(stiffness);
-                    let au = ctx.a.func(Func::Abs, u);
-                    let x = ctx.a.sub(au, c);
-                    let ax = ctx.a.func(Func::Abs, x);
-                    let s = ctx.a.add2(x, ax);
-                    let relu = ctx.a.scale(0.5, s);
-                    let r2 = ctx.a.powi(relu, 2);
-                    let p = ctx.a.mul2(k, r2);
-                    ctx.a.scale(0.5, p)
-                }
+                (
+                    ir::ElementKind::Spring,
+                    None,
+                    Some(ir::Characteristic::DeadBand { clearance, stiffness, smoothing }),
+                ) => deadband_potential(ctx, u, clearance, stiffness, smoothing.as_ref()),
                 (ir::ElementKind::Spring, None, Some(ir::Characteristic::Table(points))) => {
                     match PiecewiseLinear::through(points) {
                         Some(f) => f.integral(ctx, u),

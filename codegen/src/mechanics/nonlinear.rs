@@ -21,9 +21,9 @@ use std::sync::Arc;
 use rail_dsl::ir;
 use rail_runtime::chebyshev::ScalarNonlinearity;
 
-use super::energies::{PiecewiseLinear, extension};
+use super::energies::{self, PiecewiseLinear, extension};
 use super::kinematics::{self, Ctx};
-use crate::sym::{Arena, ExprId, Func, VarId};
+use crate::sym::{Arena, ExprId, VarId};
 
 /// A nonlinear spring: its element, characteristic and the symbolic gradient of its argument.
 #[derive(Clone, Debug)]
@@ -66,18 +66,8 @@ pub fn scalar_nonlinearities(model: &ir::Model) -> Nonlinearities {
         let (ir::ElementKind::Spring, ir::Direction::Axis(axis, ch)) = (el.kind, &el.direction) else { continue };
         let potential = match ch {
             ir::Characteristic::Linear(_) => continue,
-            ir::Characteristic::DeadBand { clearance, stiffness } => {
-                // Π = ½ k relu(|u| − c)², as in the energies.
-                let c = ctx.lower(clearance);
-                let k = ctx.lower(stiffness);
-                let au = ctx.a.func(Func::Abs, u);
-                let x = ctx.a.sub(au, c);
-                let ax = ctx.a.func(Func::Abs, x);
-                let s = ctx.a.add2(x, ax);
-                let relu = ctx.a.scale(0.5, s);
-                let r2 = ctx.a.powi(relu, 2);
-                let p = ctx.a.mul2(k, r2);
-                ctx.a.scale(0.5, p)
+            ir::Characteristic::DeadBand { clearance, stiffness, smoothing } => {
+                energies::deadband_potential(&mut ctx, u, clearance, stiffness, smoothing.as_ref())
             }
             // Rejected by validation and by the energies when not increasing; skip it here.
             ir::Characteristic::Table(points) => match PiecewiseLinear::through(points) {
@@ -128,10 +118,24 @@ impl Nonlinearities {
             .iter()
             .map(|s| {
                 let force: Arc<dyn Fn(f64) -> f64 + Send + Sync> = match &s.characteristic {
-                    ir::Characteristic::DeadBand { clearance, stiffness } => {
+                    ir::Characteristic::DeadBand { clearance, stiffness, smoothing: None } => {
                         let (c, k) = (clearance.eval_params(params), stiffness.eval_params(params));
                         // F = Π'(u) = k relu(|u| − c) sign u.
                         Arc::new(move |u: f64| k * (u.abs() - c).max(0.0) * rail_runtime::elementary::sign(u))
+                    }
+                    ir::Characteristic::DeadBand { clearance, stiffness, smoothing: Some(e) } => {
+                        let (c, k, e) =
+                            (clearance.eval_params(params), stiffness.eval_params(params), e.eval_params(params));
+                        // F = Π'(u) of `energies::deadband_potential` with |x| → sqrt(x² + ε²):
+                        // Π = ½ k r², r = (x + |x|_ε)/2, x = |u|_ε − c, so
+                        // F = k r · ½ (1 + x/|x|_ε) · u/|u|_ε.
+                        Arc::new(move |u: f64| {
+                            let au = u.hypot(e);
+                            let x = au - c;
+                            let ax = x.hypot(e);
+                            let relu = 0.5 * (x + ax);
+                            k * relu * 0.5 * (1.0 + x / ax) * (u / au)
+                        })
                     }
                     ir::Characteristic::Table(points) => {
                         let f = PiecewiseLinear::through(points).expect("kept only when it has a piecewise form");
