@@ -37,7 +37,15 @@ fn reduce_keeps_the_hunting_roots_of_the_car() {
 
 #[test]
 fn chebyshev_cycle_is_where_the_equivalent_stiffness_makes_h_max_zero() {
-    let v = json(&["limit-cycle", "tests/fixtures/models/cheb_flange_linear_creep.rail", "--speed", "130", "--method", "chebyshev", "--json"]);
+    let v = json(&[
+        "limit-cycle",
+        "tests/fixtures/models/cheb_flange_linear_creep.rail",
+        "--speed",
+        "130",
+        "--method",
+        "chebyshev",
+        "--json",
+    ]);
     assert_eq!(v["method"], "chebyshev");
     let a = v["amplitude"]["y"].as_f64().unwrap();
     let k_eq = v["equivalent_slopes"]["flange"].as_f64().unwrap();
@@ -48,7 +56,8 @@ fn chebyshev_cycle_is_where_the_equivalent_stiffness_makes_h_max_zero() {
     // model with ky + k_eq/2 per spring, whose h_max must be zero (to the amplitude tolerance:
     // rel 1e-8 in A moves h by ≲ 1e-6 1/s).
     let ky = format!("ky={}", 1.5e6 + 0.5 * k_eq);
-    let e = json(&["eig", "tests/fixtures/models/cheb_flange_linear_creep.rail", "--speed", "130", "--set", &ky, "--json"]);
+    let e =
+        json(&["eig", "tests/fixtures/models/cheb_flange_linear_creep.rail", "--speed", "130", "--set", &ky, "--json"]);
     assert!(e["h_max"].as_f64().unwrap().abs() < 1e-5, "{}", e["h_max"]);
     // The frequency is that of the critical root there.
     let f = v["frequency_hz"].as_f64().unwrap();
