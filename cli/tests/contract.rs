@@ -1,24 +1,10 @@
 //! The CLI contract of DESIGN.md, exercised on the real binary: JSON shapes, exit codes, and
 //! the values of the seeds' closed forms where a model has one.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
 use serde_json::Value;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn rail(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rail")).args(args).current_dir(repo()).output().expect("the rail binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = rail(args);
-    assert!(out.status.success(), "rail {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| panic!("rail {args:?}: not JSON ({e})"))
-}
+mod common;
+use common::{json, rail, repo};
 
 fn models() -> Vec<String> {
     let mut v: Vec<String> = std::fs::read_dir(repo().join("models"))

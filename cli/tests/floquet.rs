@@ -9,24 +9,8 @@
 //! - Seed stability-of-locomotives-and-cars claims that a load variation of amplitude 0.7 of the
 //!   nominal changes the critical speed by at most 10 %.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-use serde_json::Value;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn rail(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rail")).args(args).current_dir(repo()).output().expect("the rail binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = rail(args);
-    assert!(out.status.success(), "rail {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
-}
+mod common;
+use common::{json, rail};
 
 const MODEL: &str = "models/wheelset_load.rail";
 

@@ -3,27 +3,11 @@
 //! V_cr = sqrt(τ d r0/γ) = sqrt(13500) ≈ 116.19 m/s by seed eq. 6, plus a flange dead band of
 //! δ = 8 mm): the JSON shape, agreement of the methods, and the exit codes.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-use serde_json::Value;
+mod common;
+use common::{json, rail};
 
 const FLANGE: &str = "models/wheelset_flange.rail";
 const DELTA: f64 = 0.008;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn rail(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rail")).args(args).current_dir(repo()).output().expect("the rail binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = rail(args);
-    assert!(out.status.success(), "rail {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
-}
 
 #[test]
 fn limit_cycle_json_by_integration_and_shooting() {

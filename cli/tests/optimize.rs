@@ -2,18 +2,10 @@
 //! model that reproduces the optimised margin, the critical-speed objective raises the
 //! critical speed, and bad input exits 2 with a message that says what to do.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
 use serde_json::Value;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn rail(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rail")).args(args).current_dir(repo()).output().expect("the rail binary runs")
-}
+mod common;
+use common::rail;
 
 fn json(args: &[&str]) -> (Value, Vec<u8>) {
     let out = rail(args);

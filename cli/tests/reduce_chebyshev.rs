@@ -1,23 +1,7 @@
 //! `rail reduce` and `rail limit-cycle --method chebyshev` on the real binary.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-use serde_json::Value;
-
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn rail(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rail")).args(args).current_dir(repo()).output().expect("the rail binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = rail(args);
-    assert!(out.status.success(), "rail {args:?} failed: {}", String::from_utf8_lossy(&out.stderr));
-    serde_json::from_slice(&out.stdout).expect("JSON on stdout")
-}
+mod common;
+use common::{json, rail};
 
 #[test]
 fn reduce_keeps_the_hunting_roots_of_the_car() {

@@ -3,17 +3,11 @@
 //! ky = 1.5 MN/m, m = 1500 kg, so V_cr = √13500 ≈ 116.19 m/s), and bad input exits 2.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
 use serde_json::Value;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().unwrap().to_path_buf()
-}
-
-fn rail(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_rail")).args(args).current_dir(repo()).output().expect("the rail binary runs")
-}
+mod common;
+use common::{rail, repo};
 
 fn simulate(speed: &str) -> Value {
     let args =
