@@ -172,6 +172,41 @@ impl std::fmt::Display for TapeError {
 }
 impl std::error::Error for TapeError {}
 
+/// The interpreter's `match` over one instruction: every arithmetic arm, written once, and the
+/// store arm given by the caller (into an output buffer in a block, into the cached registers in
+/// the prologue). A macro rather than a shared function: the hot loop must stay one `match`
+/// (a separate store test plus a shared function cost about 20 %, BENCHMARKS.md).
+macro_rules! eval_instr {
+    ($ins:expr, $regs:ident, $tables:ident, $store:pat => $store_body:expr) => {{
+        #[allow(unused_imports)]
+        use Instr::*;
+        let r = |i: Reg| i as usize;
+        match $ins {
+            Add(d, a, b) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)],
+            Sub(d, a, b) => $regs[r(d)] = $regs[r(a)] - $regs[r(b)],
+            Mul(d, a, b) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)],
+            Div(d, a, b) => $regs[r(d)] = $regs[r(a)] / $regs[r(b)],
+            Neg(d, a) => $regs[r(d)] = -$regs[r(a)],
+            Powi(d, a, k) => $regs[r(d)] = $regs[r(a)].powi(k),
+            Powf(d, a, b) => $regs[r(d)] = $regs[r(a)].powf($regs[r(b)]),
+            Sqrt(d, a) => $regs[r(d)] = $regs[r(a)].sqrt(),
+            Sin(d, a) => $regs[r(d)] = $regs[r(a)].sin(),
+            Cos(d, a) => $regs[r(d)] = $regs[r(a)].cos(),
+            Tan(d, a) => $regs[r(d)] = $regs[r(a)].tan(),
+            Exp(d, a) => $regs[r(d)] = $regs[r(a)].exp(),
+            Ln(d, a) => $regs[r(d)] = $regs[r(a)].ln(),
+            Abs(d, a) => $regs[r(d)] = $regs[r(a)].abs(),
+            Sign(d, a) => $regs[r(d)] = elementary::sign($regs[r(a)]),
+            Tanh(d, a) => $regs[r(d)] = $regs[r(a)].tanh(),
+            Atan(d, a) => $regs[r(d)] = $regs[r(a)].atan(),
+            Relu(d, a) => $regs[r(d)] = elementary::relu($regs[r(a)]),
+            Heaviside(d, a) => $regs[r(d)] = elementary::heaviside($regs[r(a)]),
+            Table(d, a, t) => $regs[r(d)] = $tables[t as usize].eval($regs[r(a)]),
+            $store => $store_body,
+        }
+    }};
+}
+
 impl Tape {
     pub fn param_reg(&self, i: usize) -> Reg {
         i as Reg
@@ -330,32 +365,9 @@ impl Tape {
         }
         let tables = &self.tables;
         for ins in &block.instrs {
-            use Instr::*;
-            let r = |i: Reg| i as usize;
-            // One `match` with every instruction (the hot loop; `exec` is the prologue's).
-            match *ins {
-                Add(d, a, b) => regs[r(d)] = regs[r(a)] + regs[r(b)],
-                Sub(d, a, b) => regs[r(d)] = regs[r(a)] - regs[r(b)],
-                Mul(d, a, b) => regs[r(d)] = regs[r(a)] * regs[r(b)],
-                Div(d, a, b) => regs[r(d)] = regs[r(a)] / regs[r(b)],
-                Neg(d, a) => regs[r(d)] = -regs[r(a)],
-                Powi(d, a, k) => regs[r(d)] = regs[r(a)].powi(k),
-                Powf(d, a, b) => regs[r(d)] = regs[r(a)].powf(regs[r(b)]),
-                Sqrt(d, a) => regs[r(d)] = regs[r(a)].sqrt(),
-                Sin(d, a) => regs[r(d)] = regs[r(a)].sin(),
-                Cos(d, a) => regs[r(d)] = regs[r(a)].cos(),
-                Tan(d, a) => regs[r(d)] = regs[r(a)].tan(),
-                Exp(d, a) => regs[r(d)] = regs[r(a)].exp(),
-                Ln(d, a) => regs[r(d)] = regs[r(a)].ln(),
-                Abs(d, a) => regs[r(d)] = regs[r(a)].abs(),
-                Sign(d, a) => regs[r(d)] = elementary::sign(regs[r(a)]),
-                Tanh(d, a) => regs[r(d)] = regs[r(a)].tanh(),
-                Atan(d, a) => regs[r(d)] = regs[r(a)].atan(),
-                Relu(d, a) => regs[r(d)] = elementary::relu(regs[r(a)]),
-                Heaviside(d, a) => regs[r(d)] = elementary::heaviside(regs[r(a)]),
-                Table(d, a, t) => regs[r(d)] = tables[t as usize].eval(regs[r(a)]),
-                Store { buf, idx, src } => bufs[buf as usize][idx as usize] = regs[r(src)],
-            }
+            // One `match` with every instruction (the hot loop): the arithmetic arms from
+            // `eval_instr!`, the store into the output buffers.
+            eval_instr!(*ins, regs, tables, Instr::Store { buf, idx, src } => bufs[buf as usize][idx as usize] = regs[src as usize]);
         }
     }
 
@@ -365,43 +377,10 @@ impl Tape {
         let np = self.n_params as usize;
         regs[..np].copy_from_slice(params);
         let c0 = self.cached_reg(0) as usize;
-        for ins in &self.prologue.instrs {
-            match *ins {
-                Instr::Store { idx, src, .. } => regs[c0 + idx as usize] = regs[src as usize],
-                ins => self.exec(ins, regs),
-            }
-        }
-    }
-
-    /// One instruction other than a store (the prologue's loop).
-    fn exec(&self, ins: Instr, regs: &mut [f64]) {
         let tables = &self.tables;
-        {
-            use Instr::*;
-            let r = |i: Reg| i as usize;
-            match ins {
-                Add(d, a, b) => regs[r(d)] = regs[r(a)] + regs[r(b)],
-                Sub(d, a, b) => regs[r(d)] = regs[r(a)] - regs[r(b)],
-                Mul(d, a, b) => regs[r(d)] = regs[r(a)] * regs[r(b)],
-                Div(d, a, b) => regs[r(d)] = regs[r(a)] / regs[r(b)],
-                Neg(d, a) => regs[r(d)] = -regs[r(a)],
-                Powi(d, a, k) => regs[r(d)] = regs[r(a)].powi(k),
-                Powf(d, a, b) => regs[r(d)] = regs[r(a)].powf(regs[r(b)]),
-                Sqrt(d, a) => regs[r(d)] = regs[r(a)].sqrt(),
-                Sin(d, a) => regs[r(d)] = regs[r(a)].sin(),
-                Cos(d, a) => regs[r(d)] = regs[r(a)].cos(),
-                Tan(d, a) => regs[r(d)] = regs[r(a)].tan(),
-                Exp(d, a) => regs[r(d)] = regs[r(a)].exp(),
-                Ln(d, a) => regs[r(d)] = regs[r(a)].ln(),
-                Abs(d, a) => regs[r(d)] = regs[r(a)].abs(),
-                Sign(d, a) => regs[r(d)] = elementary::sign(regs[r(a)]),
-                Tanh(d, a) => regs[r(d)] = regs[r(a)].tanh(),
-                Atan(d, a) => regs[r(d)] = regs[r(a)].atan(),
-                Relu(d, a) => regs[r(d)] = elementary::relu(regs[r(a)]),
-                Heaviside(d, a) => regs[r(d)] = elementary::heaviside(regs[r(a)]),
-                Table(d, a, t) => regs[r(d)] = tables[t as usize].eval(regs[r(a)]),
-                Store { .. } => unreachable!("stores are executed by the block loops"),
-            }
+        for ins in &self.prologue.instrs {
+            // The prologue's stores go to the cached registers, not to an output buffer.
+            eval_instr!(*ins, regs, tables, Instr::Store { idx, src, .. } => regs[c0 + idx as usize] = regs[src as usize]);
         }
     }
 
