@@ -39,10 +39,10 @@ fn free_wheelset_conserves_the_kinematic_first_integral_at_large_creep() {
     let (d12, d14) = (drift(1e12), drift(1e14));
     // The bar: conserved to 1e-6 over ten periods in the kinematic limit.
     assert!(d14 < 1e-6, "drift at f = 1e14 N: {d14:e}");
-    // σ ∝ 1/f: a hundred times the creep coefficient, a hundredth of the drift (within a factor
-    // 2 for the integration error, ~1e-9 at rtol 1e-10, and the initial transient of the
-    // fast creep modes).
+    // σ ∝ 1/f: a hundred times the creep coefficient, a hundredth of the drift. Within 5 %:
+    // the next term of σ is O(1/f²), and the integration error, ~1e-9 at rtol 1e-10, is 0.3 %
+    // of the 3e-7 drift at 1e14 N; measured 100.0.
     let scaling = d12 / d14;
     eprintln!("first-integral drift over 10 periods: {d12:e} at f = 1e12 N, {d14:e} at 1e14 N");
-    assert!((50.0..200.0).contains(&scaling), "drift {d12:e} at 1e12 N, {d14:e} at 1e14 N: ratio {scaling}");
+    assert!((95.0..105.0).contains(&scaling), "drift {d12:e} at 1e12 N, {d14:e} at 1e14 N: ratio {scaling}");
 }
