@@ -5,6 +5,8 @@
 //! inertias positive definite at the default parameters, every cyclic coordinate has a rate
 //! of parameters only, elements and wheelsets attach to existing bodies and frames. All
 //! errors found are returned together (sorted by position); unused parameters are warnings.
+//! The conditions on parameter *values* live in [`values`], which re-checks them at other
+//! values ([`check_param_values`], for `--set`).
 //!
 //! The only door to the outside is the `tables` callback, which reads the CSV files named by
 //! `profile table(...)` and `samples(...)`; the caller ([`crate::load`]) owns the file system.
@@ -15,6 +17,9 @@ use crate::ast::{self, BinOp, ExprKind};
 use crate::diag::{Diagnostic, Span};
 use crate::ir::{self, Dim, Expr};
 use crate::units::{self, describe};
+
+pub mod values;
+pub use values::{BrokenCondition, check_param_values};
 
 /// Reads a two-column CSV named in the model; `span` is where it was named (its file decides
 /// the directory). Returns the rows or a message saying why not.
@@ -166,6 +171,11 @@ impl Validator<'_, '_> {
         self.diags.push(Diagnostic::error(span, msg));
         let last = self.diags.len() - 1;
         &mut self.diags[last]
+    }
+
+    /// Reports a broken value condition of [`values`].
+    fn complain(&mut self, span: Span, (message, help): values::Complaint) {
+        self.error(span, message).help = help;
     }
 
     fn duplicate(&mut self, what: &str, name: &ast::Ident, first: Span) {
@@ -970,11 +980,12 @@ impl Validator<'_, '_> {
                 ast::BodyEntry::Mass(e, _) => match self.expect_const(e, Dim::MASS, "the mass") {
                     Some(m) => {
                         let v = m.eval_params(&self.param_values());
-                        if v > 0.0 && v.is_finite() {
-                            mass = Some(m);
-                        } else {
-                            self.error(e.span, format!("the mass of `{}` must be positive, it is {v} kg", b.name.name));
-                            ok = false;
+                        match values::mass(&b.name.name, v) {
+                            None => mass = Some(m),
+                            Some(complaint) => {
+                                self.complain(e.span, complaint);
+                                ok = false;
+                            }
                         }
                     }
                     None => ok = false,
@@ -1065,18 +1076,9 @@ impl Validator<'_, '_> {
         let (xx, yy, zz, xy, xz, yz) = (diag(0), diag(1), diag(2), take(6), take(7), take(8));
         let m = [[xx, xy.clone(), xz.clone()], [xy, yy, yz.clone()], [xz, yz, zz]];
         let vals = self.param_values();
-        let n: Vec<Vec<f64>> = m.iter().map(|r| r.iter().map(|e| e.eval_params(&vals)).collect()).collect();
-        // Sylvester's criterion: a symmetric matrix is positive definite iff its leading
-        // principal minors are all positive.
-        let m1 = n[0][0];
-        let m2 = n[0][0] * n[1][1] - n[0][1] * n[1][0];
-        let m3 = n[0][0] * (n[1][1] * n[2][2] - n[1][2] * n[2][1]) - n[0][1] * (n[1][0] * n[2][2] - n[1][2] * n[2][0])
-            + n[0][2] * (n[1][0] * n[2][1] - n[1][1] * n[2][0]);
-        if !(m1 > 0.0 && m2 > 0.0 && m3 > 0.0) {
-            self.error(span, format!("the inertia of `{body}` is not positive definite")).help = Some(format!(
-                "at the default parameters the tensor is [[{}, {}, {}], [{}, {}, {}], [{}, {}, {}]] kg*m^2; every principal moment must be positive",
-                n[0][0], n[0][1], n[0][2], n[1][0], n[1][1], n[1][2], n[2][0], n[2][1], n[2][2]
-            ));
+        let n = m.each_ref().map(|r| r.each_ref().map(|e| e.eval_params(&vals)));
+        if let Some(complaint) = values::inertia(body, &n, "at the default parameters") {
+            self.complain(span, complaint);
             return None;
         }
         Some(m)
@@ -1194,15 +1196,14 @@ impl Validator<'_, '_> {
                 ];
                 let got = self.named_args(args, &spec, "`deadband`", *span)?;
                 let (clearance, stiffness, smoothing) = (got[0].clone()?, got[1].clone()?, got[2].clone());
-                if clearance.eval_params(&self.param_values()) < 0.0 {
-                    self.error(*span, "the clearance of a dead band must not be negative");
+                if let Some(complaint) = values::clearance(clearance.eval_params(&self.param_values())) {
+                    self.complain(*span, complaint);
                     return None;
                 }
-                if let Some(e) = &smoothing
-                    && e.eval_params(&self.param_values()) <= 0.0
+                if let Some(complaint) =
+                    smoothing.as_ref().and_then(|e| values::smoothing(e.eval_params(&self.param_values())))
                 {
-                    self.error(*span, "the smoothing length of a dead band must be positive").help =
-                        Some("leave `smoothing` out for the sharp dead band".into());
+                    self.complain(*span, complaint);
                     return None;
                 }
                 Some(ir::Direction::Axis(axis, ir::Characteristic::DeadBand { clearance, stiffness, smoothing }))
@@ -1345,12 +1346,12 @@ impl Validator<'_, '_> {
 
     fn positive_length(&mut self, e: &ast::Expr, what: &str) -> Option<Expr> {
         let x = self.expect_const(e, Dim::LENGTH, what)?;
-        let v = x.eval_params(&self.param_values());
-        if v > 0.0 {
-            Some(x)
-        } else {
-            self.error(e.span, format!("{what} must be positive, it is {v} m"));
-            None
+        match values::positive_length(what, x.eval_params(&self.param_values())) {
+            None => Some(x),
+            Some(complaint) => {
+                self.complain(e.span, complaint);
+                None
+            }
         }
     }
 
@@ -1498,18 +1499,15 @@ impl Validator<'_, '_> {
                 let got = self.named_args(args, &spec, "`sine`", *span)?;
                 let (amplitude, wavelength) = (got[0].clone()?, got[1].clone()?);
                 let values = self.param_values();
-                if wavelength.eval_params(&values) <= 0.0 {
-                    self.error(*span, "the wavelength must be positive");
+                if let Some(complaint) = values::wavelength(wavelength.eval_params(&values)) {
+                    self.complain(*span, complaint);
                     return None;
                 }
-                let a = amplitude.eval_params(&values);
-                if kind == ir::InputKind::Load && (a.is_nan() || a.abs() >= 1.0) {
+                if kind == ir::InputKind::Load
+                    && let Some(complaint) = values::load_amplitude(amplitude.eval_params(&values))
+                {
                     let at = args.iter().find(|x| x.name.as_ref().is_some_and(|n| n.name == "amplitude"));
-                    self.error(
-                        at.map_or(*span, |x| x.value.span),
-                        format!("the relative load amplitude must be less than 1 in magnitude, it is {a}"),
-                    )
-                    .help = Some("N(t) = N0 (1 + a sin(2π x/L)) must stay positive: the wheel would lift".into());
+                    self.complain(at.map_or(*span, |x| x.value.span), complaint);
                     return None;
                 }
                 ir::Signal::Sine { amplitude, wavelength }
