@@ -58,17 +58,17 @@ pub(crate) fn inertia(body: &str, n: &[[f64; 3]; 3], at: &str) -> Option<Complai
 
 /// A length that must be positive (`what`: "the half gauge", "the rolling radius").
 pub(crate) fn positive_length(what: &str, v: f64) -> Option<Complaint> {
-    (!(v > 0.0)).then(|| (format!("{what} must be positive, it is {v} m"), None))
+    (v.is_nan() || v <= 0.0).then(|| (format!("{what} must be positive, it is {v} m"), None))
 }
 
 /// The clearance of a dead band must not be negative.
 pub(crate) fn clearance(v: f64) -> Option<Complaint> {
-    (!(v >= 0.0)).then(|| (format!("the clearance of a dead band must not be negative, it is {v} m"), None))
+    (v.is_nan() || v < 0.0).then(|| (format!("the clearance of a dead band must not be negative, it is {v} m"), None))
 }
 
 /// The smoothing length of a dead band must be positive.
 pub(crate) fn smoothing(v: f64) -> Option<Complaint> {
-    (!(v > 0.0)).then(|| {
+    (v.is_nan() || v <= 0.0).then(|| {
         (
             format!("the smoothing length of a dead band must be positive, it is {v} m"),
             Some("leave `smoothing` out for the sharp dead band".into()),
@@ -78,7 +78,7 @@ pub(crate) fn smoothing(v: f64) -> Option<Complaint> {
 
 /// The wavelength of a sine input must be positive.
 pub(crate) fn wavelength(v: f64) -> Option<Complaint> {
-    (!(v > 0.0)).then(|| (format!("the wavelength must be positive, it is {v} m"), None))
+    (v.is_nan() || v <= 0.0).then(|| (format!("the wavelength must be positive, it is {v} m"), None))
 }
 
 /// The relative amplitude of a sine load input must be below 1 in magnitude.
