@@ -24,6 +24,8 @@ use serde::Serialize;
 
 use crate::model::{Linear, LinearExt, LinearMatrices};
 
+pub mod hqr;
+
 /// A complex number, `f64` parts.
 pub type C64 = Complex<f64>;
 
@@ -163,6 +165,13 @@ pub(crate) fn mass_lu(m: &DMatrix<f64>) -> Result<nalgebra::LU<f64, nalgebra::Dy
     Ok(lu)
 }
 
+/// The diagonal of `m` when every off-diagonal entry is exactly zero.
+fn diagonal(m: &DMatrix<f64>) -> Option<Vec<f64>> {
+    let n = m.nrows();
+    let off_zero = (0..n).all(|j| (0..n).all(|i| i == j || m[(i, j)] == 0.0));
+    off_zero.then(|| (0..n).map(|i| m[(i, i)]).collect())
+}
+
 fn norm1(m: &DMatrix<f64>) -> f64 {
     m.column_iter().map(|c| c.iter().map(|x| x.abs()).sum::<f64>()).fold(0.0, f64::max)
 }
@@ -171,16 +180,32 @@ fn norm1(m: &DMatrix<f64>) -> f64 {
 /// `x = (q, q̇)`, from one LU factorisation of M and solves.
 pub fn first_order(lin: &LinearMatrices) -> Result<DMatrix<f64>, AnalysisError> {
     let n = check_matrices(lin)?;
+    let mut a = DMatrix::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+    }
+    if let Some(d) = diagonal(&lin.m) {
+        // Diagonal M (every model in models/ about its undisturbed motion): κ₁ = max|mᵢᵢ| /
+        // min|mᵢᵢ| exactly, and the solve is a division per row, as the LU would do it.
+        let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), x| (lo.min(x.abs()), hi.max(x.abs())));
+        let cond = if lo > 0.0 { hi / lo } else { f64::INFINITY };
+        if !cond.is_finite() || cond > MASS_CONDITION_LIMIT {
+            return Err(AnalysisError::SingularMass { condition_estimate: cond, speed: None });
+        }
+        for j in 0..n {
+            for (i, &mi) in d.iter().enumerate() {
+                a[(n + i, j)] = -(lin.c[(i, j)] / mi);
+                a[(n + i, n + j)] = -(lin.b[(i, j)] / mi);
+            }
+        }
+        return Ok(a);
+    }
     let lu = mass_lu(&lin.m)?;
     let mut rhs = DMatrix::zeros(n, 2 * n);
     rhs.view_mut((0, 0), (n, n)).copy_from(&lin.c);
     rhs.view_mut((0, n), (n, n)).copy_from(&lin.b);
     if !lu.solve_mut(&mut rhs) {
         return Err(AnalysisError::SingularMass { condition_estimate: f64::INFINITY, speed: None });
-    }
-    let mut a = DMatrix::zeros(2 * n, 2 * n);
-    for i in 0..n {
-        a[(i, n + i)] = 1.0;
     }
     a.view_mut((n, 0), (n, 2 * n)).copy_from(&(-rhs));
     Ok(a)
@@ -213,9 +238,53 @@ impl Eigen {
     }
 }
 
-/// Eigen-decomposition of a real square matrix: Parlett–Reinsch balancing, faer's Hessenberg
-/// and multishift QR, back-transformation, residual check (see the module docs).
+/// Orders up to which eigenvalues without vectors come from our own double-shift QR
+/// ([`hqr`]) rather than faer's: above it faer's blocked multishift QR wins.
+pub const SMALL_ORDER: usize = 150;
+
+/// Eigen-decomposition of a real square matrix: Parlett–Reinsch balancing, Hessenberg
+/// reduction and shifted QR, back-transformation, residual check (see the module docs). Without
+/// vectors and up to [`SMALL_ORDER`], the QR is our own eigenvalues-only [`hqr`]; otherwise faer's.
 pub fn eig(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
+    if vectors == Vectors::None && a.nrows() == a.ncols() && a.nrows() <= SMALL_ORDER {
+        return eig_values_small(a);
+    }
+    eig_faer(a, vectors)
+}
+
+/// Eigenvalues only by [`hqr::eigenvalues`], checked against the trace as [`eig_faer`] is.
+fn eig_values_small(a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
+    let n = a.nrows();
+    check_finite("A", a)?;
+    let mut ab = a.clone();
+    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut ab);
+    let trace = ab.trace();
+    let norm_a = ab.norm().max(f64::MIN_POSITIVE);
+    let values = hqr::eigenvalues(ab.as_mut_slice(), n).map_err(|_| AnalysisError::NoConvergence {
+        order: n,
+        residual: f64::INFINITY,
+        speed: None,
+    })?;
+    if values.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        return Err(AnalysisError::NoConvergence { order: n, residual: f64::INFINITY, speed: None });
+    }
+    check_trace(&values, trace, norm_a)?;
+    Ok(Eigen { values, right: None, left: None, residual: 0.0 })
+}
+
+/// Σ λ = tr A, the check on eigenvalues computed without vectors.
+fn check_trace(values: &[C64], trace: f64, norm_a: f64) -> Result<(), AnalysisError> {
+    let sum: f64 = values.iter().map(|z| z.re).sum();
+    let scale = values.iter().map(|z| z.re.abs()).sum::<f64>().max(norm_a);
+    let r = (sum - trace).abs() / scale;
+    if r > RESIDUAL_LIMIT {
+        return Err(AnalysisError::NoConvergence { order: values.len(), residual: r, speed: None });
+    }
+    Ok(())
+}
+
+/// [`eig`] through faer's `evd_real` for every order and with or without vectors.
+pub(crate) fn eig_faer(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
     let n = a.nrows();
     if a.ncols() != n {
         return Err(AnalysisError::Dimension { what: "A (square)", expected: n, found: a.ncols() });
@@ -297,13 +366,7 @@ pub fn eig(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
     }
     if !want_right {
         // Without vectors, check the eigenvalues against the trace: Σ λ = tr A.
-        let sum: f64 = s_re.iter().sum();
-        let trace = ab.trace();
-        let scale = s_re.iter().map(|x| x.abs()).sum::<f64>().max(norm_a);
-        let r = (sum - trace).abs() / scale;
-        if r > RESIDUAL_LIMIT {
-            return Err(not_converged(r));
-        }
+        check_trace(&values, ab.trace(), norm_a)?;
     }
     Ok(Eigen { values, right, left, residual })
 }
@@ -728,6 +791,8 @@ pub(crate) mod tests {
                     chain = chain.with("kc", 0.0).with("kc_psi", 0.0).with("cc", 0.0);
                 }
                 let e = eig_linear(&chain.linear(), Vectors::LeftAndRight).expect("the chain converges");
+                // Eigenvalues only: our double-shift QR (hqr), not faer's.
+                let values_only = eig_linear(&chain.linear(), Vectors::None).expect("hqr converges");
                 let mut expected = Vec::new();
                 for mu in laplacian_eigenvalues(wheelsets, ring) {
                     expected.extend(eig_linear(&chain_block(&chain, mu), Vectors::None).unwrap().values);
@@ -736,8 +801,10 @@ pub(crate) mod tests {
                 // Simple roots agree to ~n ε κ; the N-fold roots of the uncoupled chain are
                 // not defective (each block is diagonalisable), so they too stay near ε‖A‖,
                 // but the cluster is perturbed by up to ~1e-10 of the spectral radius.
-                let d = spectrum_distance(&expected, &e.values, scale).unwrap();
-                assert!(d < 1e-9, "N = {wheelsets}, ring {ring}, V = {speed}: distance {d:e}");
+                for (solver, values) in [("faer", &e.values), ("hqr", &values_only.values)] {
+                    let d = spectrum_distance(&expected, values, scale).unwrap();
+                    assert!(d < 1e-9, "{solver}: N = {wheelsets}, ring {ring}, V = {speed}: distance {d:e}");
+                }
                 assert!(e.residual < 1e-12, "residual {:e}", e.residual);
             }
         }
@@ -806,6 +873,36 @@ pub(crate) mod tests {
         ]);
         // Exact in binary floating point (divisions by 2 and 4).
         assert_eq!(a, expected);
+    }
+
+    #[test]
+    fn first_order_form_with_a_coupled_mass_and_an_ill_conditioned_diagonal_one() {
+        // Non-diagonal M = [[2, 1], [1, 3]] goes through the LU: with C = M K, K = [[1, 2],
+        // [3, 4]], and B = M, −M⁻¹C = −K and −M⁻¹B = −I. Tolerance 1e-14: two solves with a
+        // condition number of 2.6 on O(10) entries.
+        let m = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 3.0]);
+        let k = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 3.0, 4.0]);
+        let lin = LinearMatrices { c: &m * &k, b: m.clone(), m };
+        let a = first_order(&lin).unwrap();
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!((a[(2 + i, j)] + k[(i, j)]).abs() < 1e-14, "−M⁻¹C[{i}][{j}] = {}", a[(2 + i, j)]);
+                let eye = if i == j { -1.0 } else { 0.0 };
+                assert!((a[(2 + i, 2 + j)] - eye).abs() < 1e-14, "−M⁻¹B[{i}][{j}] = {}", a[(2 + i, 2 + j)]);
+            }
+        }
+        // Diagonal M = diag(1, 1e-14): κ₁ = 1e14 exactly, beyond MASS_CONDITION_LIMIT.
+        let lin = LinearMatrices {
+            m: DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 1e-14]),
+            b: DMatrix::zeros(2, 2),
+            c: DMatrix::identity(2, 2),
+        };
+        match first_order(&lin) {
+            Err(AnalysisError::SingularMass { condition_estimate, .. }) => {
+                assert!((condition_estimate / 1e14 - 1.0).abs() < 1e-12, "κ = {condition_estimate:e}")
+            }
+            other => panic!("expected SingularMass, got {other:?}"),
+        }
     }
 
     #[test]
