@@ -65,7 +65,9 @@ pub fn parse_set(s: &str) -> Result<(String, f64), String> {
 }
 
 /// The model's default parameter values with the `--set` overrides applied (and the forward
-/// speed, when given); an unknown name is bad input.
+/// speed, when given); an unknown name is bad input, and so are values that break a condition
+/// validation checked at the defaults (a mass not positive, a relative load amplitude |a| ≥ 1,
+/// ...: [`rail_dsl::validate::check_param_values`]), which would otherwise give NaN forces.
 pub fn parameter_values(
     model: &rail_dsl::ir::Model,
     sets: &[(String, f64)],
@@ -96,5 +98,45 @@ pub fn parameter_values(
             }
         }
     }
+    check_values(model, sets, speed, &values)?;
     Ok(values)
+}
+
+/// Bad input when `values` break a value condition of the model; each diagnostic points at the
+/// model line and names the overrides (`--set NAME=VALUE`, `--speed V`) of the parameters the
+/// broken quantity depends on.
+fn check_values(
+    model: &rail_dsl::ir::Model,
+    sets: &[(String, f64)],
+    speed: Option<f64>,
+    values: &[f64],
+) -> Result<(), Failure> {
+    let broken = rail_dsl::validate::check_param_values(model, values);
+    if broken.is_empty() {
+        return Ok(());
+    }
+    let diagnostics: Vec<rail_dsl::diag::Diagnostic> = broken
+        .into_iter()
+        .map(|b| {
+            let mut origins: Vec<String> = b
+                .params
+                .iter()
+                .flat_map(|&p| {
+                    let name = &model.params[p.index()].name;
+                    // The last `--set` of a name wins (as applied above).
+                    let set = sets.iter().rev().find(|(n, _)| n == name).map(|(n, v)| format!("`--set {n}={v}`"));
+                    let spd = (model.speed == Some(p)).then_some(speed).flatten().map(|v| format!("`--speed {v}`"));
+                    set.into_iter().chain(spd)
+                })
+                .collect();
+            origins.dedup();
+            let mut d = b.diagnostic;
+            if !origins.is_empty() {
+                d.message = format!("{}: {}", origins.join(", "), d.message);
+            }
+            d
+        })
+        .collect();
+    let sources: Vec<(String, String)> = model.sources.iter().map(|s| (s.path.clone(), s.text.clone())).collect();
+    Err(Failure::BadInput(rail_dsl::diag::render(&diagnostics, &sources, stderr_color())))
 }

@@ -101,7 +101,8 @@ pub(crate) fn load_amplitude(a: f64) -> Option<Complaint> {
 pub fn check_param_values(model: &ir::Model, values: &[f64]) -> Vec<BrokenCondition> {
     assert_eq!(values.len(), model.params.len(), "one value per parameter");
     let mut out = Vec::new();
-    let span = |spans: &[Span], i: usize| spans.get(i).copied().unwrap_or(model.spans.model);
+    // The item's first line: a body block's span covers all its lines, but its head says which.
+    let span = |spans: &[Span], i: usize| first_line(model, spans.get(i).copied().unwrap_or(model.spans.model));
     let mut report = |at: Span, complaint: Option<Complaint>, exprs: &[&Expr]| {
         if let Some((message, help)) = complaint {
             let mut diagnostic = Diagnostic::error(at, message);
@@ -144,6 +145,17 @@ pub fn check_param_values(model: &ir::Model, values: &[f64]) -> Vec<BrokenCondit
         }
     }
     out
+}
+
+/// `span` cut at the end of its first line (unchanged when its file is unknown).
+fn first_line(model: &ir::Model, span: Span) -> Span {
+    let Some(text) = model.sources.get(span.file as usize).map(|f| f.text.as_str()) else { return span };
+    let start = (span.start as usize).min(text.len());
+    let end = (span.end as usize).min(text.len()).max(start);
+    match text.get(start..end).and_then(|t| t.find('\n')) {
+        Some(k) => Span::new(span.file, start, start + k),
+        None => span,
+    }
 }
 
 /// The parameters the expressions mention, sorted, without repeats.
