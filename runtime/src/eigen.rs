@@ -2,13 +2,16 @@
 //! stability-of-locomotives-and-cars: Lyapunov's first method).
 //!
 //! After this stage: the first-order matrix `A = [[0, I], [−M⁻¹C, −M⁻¹B]]` (state
-//! `x = (q, q̇)`, formed by LU solves with M, never an explicit inverse) has been balanced
-//! (Parlett–Reinsch), reduced to Hessenberg form and to real Schur form by faer's shifted QR
-//! (`evd_real`, `Par::Seq`, DESIGN.md "Measured choices"), and its eigenvalues, right vectors
-//! (`A v = λ v`) and left vectors (`uᴴ A = λ uᴴ`) have been checked: every eigenvalue finite,
-//! every residual `‖A v − λ v‖ / (‖A‖ ‖v‖)` below [`RESIDUAL_LIMIT`]. faer's QR stops after
-//! `30·max(10, n)` sweeps without saying so; an unconverged eigenvalue is left as the NaN we
-//! fill in beforehand, so non-convergence surfaces here as [`AnalysisError::NoConvergence`].
+//! `x = (q, q̇)`, formed by LU solves with M, or divisions when M is diagonal, never an explicit
+//! inverse) has been balanced (Parlett–Reinsch), reduced to Hessenberg form and to real Schur
+//! form by the Francis double-shift QR, and its eigenvalues, right vectors (`A v = λ v`) and left
+//! vectors (`uᴴ A = λ uᴴ`) have been checked: every eigenvalue finite, every residual
+//! `‖A v − λ v‖ / (‖A‖ ‖v‖)` below [`RESIDUAL_LIMIT`], the copies of a repeated root spanning its
+//! eigenspace. Up to [`SMALL_ORDER`] the QR and the back-substitution are our own ([`hqr`],
+//! LAPACK's dlahqr/dtrevc: iteration cap `30·max(10, n)` sweeps per deflation, reported as
+//! [`AnalysisError::NoConvergence`]); above it faer's `evd_real` (`Par::Seq`, DESIGN.md
+//! "Measured choices"), which stops after its cap without saying so: an unconverged eigenvalue
+//! is left as the NaN we fill in beforehand and surfaces here as the same error.
 //!
 //! Each root is reported with its frequency `|Im λ|/2π` (Hz), damping ratio `−Re λ/|λ|`, the
 //! position part of its right vector normalised so the largest component is `1 + 0i`, labelled
@@ -246,8 +249,11 @@ pub const SMALL_ORDER: usize = 150;
 /// reduction and shifted QR, back-transformation, residual check (see the module docs). Without
 /// vectors and up to [`SMALL_ORDER`], the QR is our own eigenvalues-only [`hqr`]; otherwise faer's.
 pub fn eig(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
-    if vectors == Vectors::None && a.nrows() == a.ncols() && a.nrows() <= SMALL_ORDER {
-        return eig_values_small(a);
+    if a.nrows() == a.ncols() && a.nrows() <= SMALL_ORDER {
+        return match vectors {
+            Vectors::None => eig_values_small(a),
+            _ => eig_small(a, vectors),
+        };
     }
     eig_faer(a, vectors)
 }
@@ -283,8 +289,9 @@ fn check_trace(values: &[C64], trace: f64, norm_a: f64) -> Result<(), AnalysisEr
     Ok(())
 }
 
-/// [`eig`] through faer's `evd_real` for every order and with or without vectors.
-pub(crate) fn eig_faer(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
+/// [`eig`] through faer's `evd_real` for every order and with or without vectors (what [`eig`]
+/// uses with vectors; public for the benchmarks that compare it with [`hqr`]).
+pub fn eig_faer(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
     let n = a.nrows();
     if a.ncols() != n {
         return Err(AnalysisError::Dimension { what: "A (square)", expected: n, found: a.ncols() });
@@ -324,42 +331,89 @@ pub(crate) fn eig_faer(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, Anal
         return Err(not_converged(f64::INFINITY));
     }
     let values: Vec<C64> = s_re.iter().zip(&s_im).map(|(&re, &im)| C64::new(re, im)).collect();
+    let right = want_right.then(|| (complex_vectors(&ur, &s_im), real_pair_residual(&ab, &ur, &s_re, &s_im, false)));
+    let left = want_left.then(|| (complex_vectors(&ul, &s_im), real_pair_residual(&ab, &ul, &s_re, &s_im, true)));
+    finish(&ab, &d, values, right, left)
+}
 
+/// Eigenvalues and vectors by our own Schur form ([`hqr::schur`]) and back-substitution
+/// ([`hqr::right_vectors`], [`hqr::left_vectors`]), for orders up to [`SMALL_ORDER`].
+fn eig_small(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
+    let n = a.nrows();
+    check_finite("A", a)?;
+    let mut ab = a.clone();
+    let d = nalgebra::linalg::balancing::balance_parlett_reinsch(&mut ab);
+    let mut t = ab.clone();
+    let (values, z) = hqr::schur(t.as_mut_slice(), n).map_err(|_| AnalysisError::NoConvergence {
+        order: n,
+        residual: f64::INFINITY,
+        speed: None,
+    })?;
+    if values.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
+        return Err(AnalysisError::NoConvergence { order: n, residual: f64::INFINITY, speed: None });
+    }
+    let as_matrix = |columns: Vec<Vec<C64>>| DMatrix::from_fn(n, n, |i, j| columns[j][i]);
+    let with_residual = |v: DMatrix<C64>, left: bool| {
+        let r = complex_residual(&ab, &values, &v, left);
+        (v, r)
+    };
+    let right = (vectors != Vectors::None)
+        .then(|| with_residual(as_matrix(hqr::right_vectors(t.as_slice(), &z, n, &values)), false));
+    let left = (vectors == Vectors::LeftAndRight)
+        .then(|| with_residual(as_matrix(hqr::left_vectors(t.as_slice(), &z, n, &values)), true));
+    finish(&ab, &d, values, right, left)
+}
+
+/// The common end of [`eig_faer`] and [`eig_small`]: the vectors of the balanced matrix `ab`
+/// (with their unnormalised residuals) are refined where poor, transformed back to A
+/// (`v = D w`, `u = D⁻¹ u_b`), normalised, and the whole checked.
+fn finish(
+    ab: &DMatrix<f64>,
+    d: &DVector<f64>,
+    values: Vec<C64>,
+    right: Option<(DMatrix<C64>, f64)>,
+    left: Option<(DMatrix<C64>, f64)>,
+) -> Result<Eigen, AnalysisError> {
+    let n = ab.nrows();
+    let not_converged = |residual: f64| AnalysisError::NoConvergence { order: n, residual, speed: None };
     let norm_a = ab.norm().max(f64::MIN_POSITIVE);
     let mut residual: f64 = 0.0;
-    let right = if want_right {
-        let mut v = complex_vectors(&ur, &s_im);
-        let mut r = real_pair_residual(&ab, &ur, &s_re, &s_im, false) / norm_a;
-        if r > REFINE_LIMIT {
-            refine_vectors(&ab, &values, &mut v, false);
-            r = complex_residual(&ab, &values, &v, false) / norm_a;
+    let want_right = right.is_some();
+    let right = match right {
+        Some((mut v, r)) => {
+            let mut r = r / norm_a;
+            let parallel = parallel_copies(&values, &v, norm_a);
+            if r > REFINE_LIMIT || parallel.iter().any(|&p| p) {
+                refine_vectors(ab, &values, &mut v, false, &parallel);
+                r = complex_residual(ab, &values, &v, false) / norm_a;
+            }
+            residual = residual.max(r);
+            // v = D w: right vectors of A from those of D⁻¹ A D.
+            for (i, di) in d.iter().enumerate() {
+                v.row_mut(i).scale_mut(*di);
+            }
+            normalise_columns(&mut v);
+            Some(v)
         }
-        residual = residual.max(r);
-        // v = D w: right vectors of A from those of D⁻¹ A D.
-        for (i, di) in d.iter().enumerate() {
-            v.row_mut(i).scale_mut(*di);
-        }
-        normalise_columns(&mut v);
-        Some(v)
-    } else {
-        None
+        None => None,
     };
-    let left = if want_left {
-        let mut u = complex_vectors(&ul, &s_im);
-        let mut r = real_pair_residual(&ab, &ul, &s_re, &s_im, true) / norm_a;
-        if r > REFINE_LIMIT {
-            refine_vectors(&ab, &values, &mut u, true);
-            r = complex_residual(&ab, &values, &u, true) / norm_a;
+    let left = match left {
+        Some((mut u, r)) => {
+            let mut r = r / norm_a;
+            let parallel = parallel_copies(&values, &u, norm_a);
+            if r > REFINE_LIMIT || parallel.iter().any(|&p| p) {
+                refine_vectors(ab, &values, &mut u, true, &parallel);
+                r = complex_residual(ab, &values, &u, true) / norm_a;
+            }
+            residual = residual.max(r);
+            // u_bᴴ (D⁻¹ A D) = λ u_bᴴ ⇒ (u_bᴴ D⁻¹) A = λ (u_bᴴ D⁻¹): u = D⁻¹ u_b.
+            for (i, di) in d.iter().enumerate() {
+                u.row_mut(i).scale_mut(1.0 / *di);
+            }
+            normalise_columns(&mut u);
+            Some(u)
         }
-        residual = residual.max(r);
-        // u_bᴴ (D⁻¹ A D) = λ u_bᴴ ⇒ (u_bᴴ D⁻¹) A = λ (u_bᴴ D⁻¹): u = D⁻¹ u_b.
-        for (i, di) in d.iter().enumerate() {
-            u.row_mut(i).scale_mut(1.0 / *di);
-        }
-        normalise_columns(&mut u);
-        Some(u)
-    } else {
-        None
+        None => None,
     };
     if residual.is_nan() || residual > RESIDUAL_LIMIT {
         return Err(not_converged(residual));
@@ -406,7 +460,22 @@ const REFINE_LIMIT: f64 = 1e-12;
 /// Per-column relative-free residual `max_j ‖A v_j − λ_j v_j‖ / ‖v_j‖` of complex vectors (for
 /// left vectors, of `Aᵀ u = λ̄ u`, i.e. `uᴴA = λuᴴ`).
 fn complex_residual(a: &DMatrix<f64>, values: &[C64], v: &DMatrix<C64>, left: bool) -> f64 {
-    (0..values.len()).map(|j| column_residual(a, values[j], v, j, left)).fold(0.0, f64::max)
+    // A V (or Aᵀ V) as two real matrix products, then column by column ‖(A V)_j − λ_j v_j‖.
+    let (vr, vi) = (v.map(|z| z.re), v.map(|z| z.im));
+    let (pr, pi) = if left { (a.tr_mul(&vr), a.tr_mul(&vi)) } else { (a * &vr, a * &vi) };
+    let mut worst: f64 = 0.0;
+    for (j, &lambda) in values.iter().enumerate() {
+        let lam = if left { lambda.conj() } else { lambda };
+        let (mut r2, mut x2) = (0.0, 0.0);
+        for i in 0..v.nrows() {
+            let x = v[(i, j)];
+            let r = C64::new(pr[(i, j)], pi[(i, j)]) - lam * x;
+            r2 += r.norm_sqr();
+            x2 += x.norm_sqr();
+        }
+        worst = worst.max(r2.sqrt() / x2.sqrt().max(f64::MIN_POSITIVE));
+    }
+    worst
 }
 
 fn column_residual(a: &DMatrix<f64>, lambda: C64, v: &DMatrix<C64>, j: usize, left: bool) -> f64 {
@@ -425,19 +494,66 @@ fn column_residual(a: &DMatrix<f64>, lambda: C64, v: &DMatrix<C64>, j: usize, le
     r2.sqrt() / x.norm().max(f64::MIN_POSITIVE)
 }
 
-/// Recomputes the vectors with a poor residual by inverse iteration on `A − σI`,
+/// Columns whose vector lies mostly in the span of the vectors of earlier copies of the same
+/// eigenvalue: back-substitution from the Schur form with perturbed pivots (LAPACK's dtrevc and
+/// ours) gives the copies of a repeated root vectors with good residuals that need not span the
+/// eigenspace (nearly parallel, or badly conditioned). A column whose part orthogonal to the
+/// earlier copies (Gram–Schmidt) is below half its length is marked, and [`refine_vectors`]
+/// recomputes it orthogonal to them. Equal eigenvalues as in [`refine_vectors`].
+fn parallel_copies(values: &[C64], v: &DMatrix<C64>, norm: f64) -> Vec<bool> {
+    let n = values.len();
+    let mut parallel = vec![false; n];
+    for j in 0..n {
+        let tol = 1e-6 * (values[j].norm() + 1e-12 * norm);
+        // Earlier unmarked copies; componentwise first, the cheap test rejects almost every pair.
+        let copies: Vec<usize> = (0..j)
+            .filter(|&k| {
+                let d = values[k] - values[j];
+                !parallel[k] && d.re.abs() <= tol && d.im.abs() <= tol && d.norm() <= tol
+            })
+            .collect();
+        if copies.is_empty() {
+            continue;
+        }
+        // Orthonormal basis of the copies' span, then the part of v_j outside it.
+        let mut basis: Vec<DVector<C64>> = Vec::with_capacity(copies.len());
+        for &k in &copies {
+            let mut q = v.column(k).into_owned();
+            for b in &basis {
+                let p = b.dotc(&q);
+                q -= b * p;
+            }
+            let len = q.norm();
+            if len > 1e-8 {
+                basis.push(q.unscale(len));
+            }
+        }
+        let x = v.column(j).into_owned();
+        let mut rest = x.clone();
+        for b in &basis {
+            let p = b.dotc(&rest);
+            rest -= b * p;
+        }
+        if rest.norm() < 0.5 * x.norm() {
+            parallel[j] = true;
+        }
+    }
+    parallel
+}
+
+/// Recomputes the vectors with a poor residual (or marked by [`parallel_copies`]) by inverse iteration on `A − σI`,
 /// `σ = λ + 1e-10‖A‖(1 + i)`, orthogonalised against the vectors of (numerically) equal
 /// eigenvalues already accepted so that a repeated, non-defective root gets a basis of its
 /// eigenspace. faer 0.24's back-substitution from the Schur form divides by differences of
 /// eigenvalues without LAPACK's safeguard and returns inaccurate vectors for repeated roots,
 /// which rings of identical wheelsets produce; the eigenvalues themselves are unaffected.
 /// A defective root (one eigenvector only) keeps the plain inverse-iteration vector.
-fn refine_vectors(a: &DMatrix<f64>, values: &[C64], v: &mut DMatrix<C64>, left: bool) {
+fn refine_vectors(a: &DMatrix<f64>, values: &[C64], v: &mut DMatrix<C64>, left: bool, parallel: &[bool]) {
     let n = a.nrows();
     let norm = a.norm();
     let op = if left { a.transpose() } else { a.clone() };
     let mut good: Vec<bool> =
-        (0..n).map(|j| column_residual(a, values[j], v, j, left) / norm <= REFINE_LIMIT).collect();
+        (0..n).map(|j| !parallel[j] && column_residual(a, values[j], v, j, left) / norm <= REFINE_LIMIT).collect();
     let mut cached: Option<(C64, nalgebra::LU<C64, nalgebra::Dyn, nalgebra::Dyn>)> = None;
     for j in 0..n {
         if good[j] {
@@ -873,6 +989,35 @@ pub(crate) mod tests {
         ]);
         // Exact in binary floating point (divisions by 2 and 4).
         assert_eq!(a, expected);
+    }
+
+    #[test]
+    fn repeated_roots_get_a_basis_of_their_eigenspace() {
+        // diag(B, B, B): every root of B is a triple, non-defective root. Back-substitution gives
+        // the three copies (nearly) one vector; `parallel_copies` sends them to the orthogonalised
+        // inverse iteration. Independent: the smallest singular value of each cluster's three
+        // unit vectors is far from 0 (0.5: exactly orthogonal copies give 1).
+        let b = DMatrix::from_row_slice(3, 3, &[0.5, -2.0, 0.3, 1.5, 0.1, -0.7, 0.2, 0.4, -1.0]);
+        let mut d = DMatrix::zeros(9, 9);
+        for k in 0..3 {
+            d.view_mut((3 * k, 3 * k), (3, 3)).copy_from(&b);
+        }
+        // Rotated by an orthogonal Q (QR of a fixed matrix), so that the Schur form couples the
+        // copies: block-diagonal T alone would keep them apart.
+        let q =
+            DMatrix::from_fn(9, 9, |i, j| ((3 * i + 5 * j) % 7) as f64 - 3.0 + if i == j { 9.0 } else { 0.0 }).qr().q();
+        let a = &q * d * q.transpose();
+        let e = eig(&a, Vectors::LeftAndRight).unwrap();
+        assert!(e.residual < 1e-12, "residual {:e}", e.residual);
+        for vectors in [e.right.as_ref().unwrap(), e.left.as_ref().unwrap()] {
+            for j in 0..9 {
+                let cluster: Vec<usize> = (0..9).filter(|&k| (e.values[k] - e.values[j]).norm() < 1e-8).collect();
+                assert_eq!(cluster.len(), 3, "root {} is triple", e.values[j]);
+                let m = DMatrix::from_fn(9, 3, |i, c| vectors[(i, cluster[c])]);
+                let smallest = m.svd(false, false).singular_values.min();
+                assert!(smallest > 0.5, "root {}: vectors nearly dependent (σ_min {smallest:e})", e.values[j]);
+            }
+        }
     }
 
     #[test]
