@@ -120,6 +120,16 @@ impl KernelSet {
     /// depends on a variable that is not a parameter, coordinate, velocity or time — a
     /// derivation bug, reported rather than emitted.
     pub fn new(eom: &Eom) -> Result<KernelSet, Vec<Diagnostic>> {
+        KernelSet::build(eom, true)
+    }
+
+    /// [`KernelSet::new`], with the repeated subtrees shared ([`share_repeated`]) or not.
+    fn build(eom: &Eom, share: bool) -> Result<KernelSet, Vec<Diagnostic>> {
+        let share_repeated = |low: &mut Lowered| {
+            if share {
+                share_repeated(low)
+            }
+        };
         let n = eom.n();
         let np = eom.symbols.params.len();
         let mut slots: HashMap<VarId, Slot> = HashMap::new();
@@ -170,14 +180,19 @@ impl KernelSet {
         let mut hoister = Hoister::default();
         hoister.hoist(&mut mass);
         hoister.hoist(&mut forcing);
+        share_repeated(&mut mass.lowered);
+        share_repeated(&mut forcing.lowered);
         let lin = &eom.linear;
-        let linear = build("linear", &[&lin.m, &lin.b, &lin.c], &params_only)?;
+        let mut linear = build("linear", &[&lin.m, &lin.b, &lin.c], &params_only)?;
+        share_repeated(&mut linear.lowered);
         let mut dparam = Vec::with_capacity(np);
         for (p, [dm, db, dc]) in lin.dparam.iter().enumerate() {
             check_len(&format!("∂M/∂p{p}"), dm.len(), n * n)?;
             check_len(&format!("∂B/∂p{p}"), db.len(), n * n)?;
             check_len(&format!("∂C/∂p{p}"), dc.len(), n * n)?;
-            dparam.push(build("dparam", &[dm, db, dc], &params_only)?);
+            let mut k = build("dparam", &[dm, db, dc], &params_only)?;
+            share_repeated(&mut k.lowered);
+            dparam.push(k);
         }
         Ok(KernelSet { n, n_params: np, mass, forcing, linear, dparam, prologue: hoister.prologue })
     }
@@ -492,6 +507,167 @@ impl Hoister {
     }
 }
 
+/// The structure of one lowered node, its children by id ([`Sharer`]).
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+enum NodeKey {
+    Input(Slot),
+    Num(u64),
+    Temp(usize),
+    Cached(usize),
+    Add(usize, usize),
+    Sub(usize, usize),
+    Mul(usize, usize),
+    Div(usize, usize),
+    Powf(usize, usize),
+    Neg(usize),
+    Powi(usize, i32),
+    Sqrt(usize),
+    Call(Func, usize),
+    Table(TableId, usize),
+}
+
+/// Exact common-subexpression sharing over a lowered kernel: every subtree that occurs more
+/// than once (outside other repeated subtrees) becomes one temporary. The lowering builds
+/// products as left folds in schedule order, so the products of two outputs often begin with
+/// the same factors (`cos ψ · V · (1/r0)` for both wheels of the wheelset, `sin ψ · (1/V) · f`
+/// for every creep component): these prefixes are subtrees, found here. Two equal subtrees
+/// are the same operations on the same operands in the same order, so sharing them changes
+/// no bit of any output: both backends only do less work.
+#[derive(Default)]
+struct Sharer {
+    ids: HashMap<NodeKey, usize>,
+    /// Children of each id (for counting uses).
+    children: Vec<Vec<usize>>,
+    /// Uses of each id, not counting uses inside another use of a repeated subtree.
+    uses: Vec<u32>,
+    /// The new temporary holding each shared id.
+    temp_of: HashMap<usize, usize>,
+    temps: Vec<LExpr>,
+    /// New index of each old temporary.
+    old_temps: Vec<usize>,
+}
+
+/// Not worth a temporary: reading it costs nothing (a negative number is `-(c)`, folded by
+/// the Rust compiler; the tape reads it as one instruction either way).
+fn is_cheap(e: &LExpr) -> bool {
+    matches!(e, LExpr::Input(_) | LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_))
+        || matches!(e, LExpr::Neg(a) if matches!(**a, LExpr::Num(_)))
+}
+
+impl Sharer {
+    fn intern(&mut self, key: NodeKey, children: Vec<usize>) -> usize {
+        if let Some(&id) = self.ids.get(&key) {
+            return id;
+        }
+        let id = self.children.len();
+        self.children.push(children);
+        self.uses.push(0);
+        self.ids.insert(key, id);
+        id
+    }
+
+    /// The id of `e`, interning every subtree.
+    fn id(&mut self, e: &LExpr) -> usize {
+        let (key, ch) = match e {
+            LExpr::Input(s) => (NodeKey::Input(*s), vec![]),
+            LExpr::Num(v) => (NodeKey::Num(v.to_bits()), vec![]),
+            LExpr::Temp(k) => (NodeKey::Temp(*k), vec![]),
+            LExpr::Cached(k) => (NodeKey::Cached(*k), vec![]),
+            LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+                let (a, b) = (self.id(a), self.id(b));
+                let key = match e {
+                    LExpr::Add(..) => NodeKey::Add(a, b),
+                    LExpr::Sub(..) => NodeKey::Sub(a, b),
+                    LExpr::Mul(..) => NodeKey::Mul(a, b),
+                    LExpr::Div(..) => NodeKey::Div(a, b),
+                    _ => NodeKey::Powf(a, b),
+                };
+                (key, vec![a, b])
+            }
+            LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
+                let a = self.id(a);
+                let key = match e {
+                    LExpr::Neg(_) => NodeKey::Neg(a),
+                    LExpr::Powi(_, k) => NodeKey::Powi(a, *k),
+                    LExpr::Sqrt(_) => NodeKey::Sqrt(a),
+                    LExpr::Call(f, _) => NodeKey::Call(*f, a),
+                    LExpr::Table(t, _) => NodeKey::Table(*t, a),
+                    _ => unreachable!("one-operand nodes only"),
+                };
+                (key, vec![a])
+            }
+        };
+        self.intern(key, ch)
+    }
+
+    /// Counts one use of `id`; the children of a subtree are counted at its first use only.
+    fn count(&mut self, id: usize) {
+        self.uses[id] += 1;
+        if self.uses[id] == 1 {
+            for c in self.children[id].clone() {
+                self.count(c);
+            }
+        }
+    }
+
+    /// `e` with shared subtrees replaced by temporaries (defined on first meeting), and its id.
+    fn rebuild(&mut self, e: &LExpr) -> (LExpr, usize) {
+        let id = self.id(e);
+        if let Some(&t) = self.temp_of.get(&id) {
+            return (LExpr::Temp(t), id);
+        }
+        let r = |this: &mut Sharer, a: &LExpr| bx(this.rebuild(a).0);
+        let node = match e {
+            LExpr::Input(_) | LExpr::Num(_) | LExpr::Cached(_) => e.clone(),
+            LExpr::Temp(k) => LExpr::Temp(self.old_temps[*k]),
+            LExpr::Add(a, b) => LExpr::Add(r(self, a), r(self, b)),
+            LExpr::Sub(a, b) => LExpr::Sub(r(self, a), r(self, b)),
+            LExpr::Mul(a, b) => LExpr::Mul(r(self, a), r(self, b)),
+            LExpr::Div(a, b) => LExpr::Div(r(self, a), r(self, b)),
+            LExpr::Powf(a, b) => LExpr::Powf(r(self, a), r(self, b)),
+            LExpr::Neg(a) => LExpr::Neg(r(self, a)),
+            LExpr::Powi(a, k) => LExpr::Powi(r(self, a), *k),
+            LExpr::Sqrt(a) => LExpr::Sqrt(r(self, a)),
+            LExpr::Call(f, a) => LExpr::Call(*f, r(self, a)),
+            LExpr::Table(t, a) => LExpr::Table(*t, r(self, a)),
+        };
+        if self.uses[id] >= 2 && !is_cheap(e) {
+            self.temps.push(node);
+            self.temp_of.insert(id, self.temps.len() - 1);
+            return (LExpr::Temp(self.temps.len() - 1), id);
+        }
+        (node, id)
+    }
+}
+
+/// Rewrites `low` by [`Sharer`]: the same outputs, bit for bit, from fewer operations. After
+/// it holds what [`Lowered`] promises: temporaries in evaluation order (each defined before its
+/// first read), outputs in their order.
+fn share_repeated(low: &mut Lowered) {
+    let mut s = Sharer::default();
+    let roots: Vec<usize> = low.temps.iter().chain(low.outputs.iter().map(|o| &o.value)).map(|e| s.id(e)).collect();
+    for id in roots {
+        s.count(id);
+    }
+    for def in std::mem::take(&mut low.temps) {
+        let (e, id) = s.rebuild(&def);
+        // An old temporary equal to a repeated subtree met before is that temporary.
+        let t = match e {
+            LExpr::Temp(t) if s.temp_of.get(&id) == Some(&t) => t,
+            e => {
+                s.temps.push(e);
+                s.temp_of.insert(id, s.temps.len() - 1);
+                s.temps.len() - 1
+            }
+        };
+        s.old_temps.push(t);
+    }
+    for o in &mut low.outputs {
+        o.value = s.rebuild(&o.value).0;
+    }
+    low.temps = s.temps;
+}
+
 /// The input slots `e` reads.
 fn collect_inputs(e: &LExpr, out: &mut Vec<Slot>) {
     match e {
@@ -520,7 +696,7 @@ mod tests {
                 LExpr::Input(s) => input(*s),
                 LExpr::Num(v) => *v,
                 LExpr::Temp(k) => temps[*k],
-                LExpr::Cached(_) => unreachable!("the forcing of `tiny` has no parameter-only work"),
+                LExpr::Cached(k) => input(Slot::Param(usize::MAX - k)),
                 LExpr::Add(a, b) => r(a) + r(b),
                 LExpr::Sub(a, b) => r(a) - r(b),
                 LExpr::Mul(a, b) => r(a) * r(b),
@@ -539,6 +715,79 @@ mod tests {
             temps.push(v);
         }
         low.outputs.iter().map(|o| (o.buf, o.idx, ev(&o.value, &temps, arena, input))).collect()
+    }
+
+    /// Number of arithmetic operations and calls of a lowered kernel.
+    fn op_count(low: &Lowered) -> usize {
+        fn ops(e: &LExpr) -> usize {
+            match e {
+                LExpr::Input(_) | LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_) => 0,
+                LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+                    1 + ops(a) + ops(b)
+                }
+                LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
+                    1 + ops(a)
+                }
+            }
+        }
+        low.temps.iter().chain(low.outputs.iter().map(|o| &o.value)).map(ops).sum()
+    }
+
+    /// Sharing repeated subtrees changes no bit of any output of any kernel of the bogie (whose
+    /// creep sums cancel, so a reordered product would show) and of the wheelset, and saves
+    /// operations in the forcing (the wheelset's: the product prefixes `cos ψ · V · (1/r0)`
+    /// and `sin ψ · (1/V) · f` of both wheels).
+    #[test]
+    fn sharing_repeated_subtrees_changes_no_bit() {
+        for name in ["wheelset_suspended", "bogie_two_axle"] {
+            let path = format!("{}/../models/{name}.rail", env!("CARGO_MANIFEST_DIR"));
+            let model = rail_dsl::load(std::path::Path::new(&path)).unwrap().model;
+            let eom = crate::mechanics::derive(&model, &crate::mechanics::DeriveOptions::default()).unwrap();
+            let (plain, shared) = (KernelSet::build(&eom, false).unwrap(), KernelSet::build(&eom, true).unwrap());
+            assert_eq!(plain.prologue, shared.prologue);
+            let p = model.param_values();
+            let (n, mut seed) = (eom.n(), 0x9e37_79b9_7f4a_7c15_u64);
+            let mut next = || {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+            };
+            let (q, qd): (Vec<f64>, Vec<f64>) =
+                ((0..n).map(|_| 0.02 * next()).collect(), (0..n).map(|_| 0.2 * next()).collect());
+            // Prologue values: a `Cached(k)` reads slot Param(usize::MAX - k) (see eval_lowered).
+            let mut cached: Vec<f64> = Vec::new();
+            for e in &plain.prologue {
+                let low = Lowered {
+                    temps: vec![],
+                    outputs: vec![Output { buf: 0, idx: 0, expr: ExprId(0), value: e.clone() }],
+                };
+                let v = eval_lowered(&low, &eom.arena, &|s| match s {
+                    Slot::Param(i) if i < p.len() => p[i],
+                    Slot::Param(i) => cached[usize::MAX - i],
+                    _ => unreachable!("the prologue reads parameters only"),
+                })[0]
+                    .2;
+                cached.push(v);
+            }
+            let input = |s: Slot| match s {
+                Slot::Param(i) if i < p.len() => p[i],
+                Slot::Param(i) => cached[usize::MAX - i],
+                Slot::Q(i) => q[i],
+                Slot::Qd(i) => qd[i],
+                Slot::Time => 0.3,
+            };
+            for (a, b) in plain.all().zip(shared.all()) {
+                let (va, vb) =
+                    (eval_lowered(&a.lowered, &eom.arena, &input), eval_lowered(&b.lowered, &eom.arena, &input));
+                let bits = |v: &[(u8, u32, f64)]| v.iter().map(|o| (o.0, o.1, o.2.to_bits())).collect::<Vec<_>>();
+                assert_eq!(bits(&va), bits(&vb), "{name}: kernel {} changed", a.name);
+                assert!(op_count(&b.lowered) <= op_count(&a.lowered));
+            }
+            let (before, after) = (op_count(&plain.forcing.lowered), op_count(&shared.forcing.lowered));
+            println!("{name}: forcing {before} -> {after} operations");
+            assert!(after < before, "{name}: nothing shared in the forcing");
+        }
     }
 
     /// A 1-DOF Eom by hand: params (k, c), M = [1 + q²], h = [−k q − c q̇ / (1 + q²) + sin(q)·sin(q)].

@@ -419,10 +419,25 @@ impl Emitter<'_> {
         if k.lowered.temps.iter().any(cached) || k.lowered.outputs.iter().any(|o| cached(&o.value)) {
             out.extend(quote!(let d = &self.prologue;));
         }
+        // Slices of the exact lengths first: every constant index after them is checked at
+        // compile time, not at each access.
+        if k.reads_any(|s| matches!(s, Slot::Q(_))) {
+            out.extend(quote!(let q = &q[..N_COORDS];));
+        }
+        if k.reads_any(|s| matches!(s, Slot::Qd(_))) {
+            out.extend(quote!(let qd = &qd[..N_COORDS];));
+        }
         for (i, t) in k.lowered.temps.iter().enumerate() {
             let name = format_ident!("t{}", i);
             let (v, _) = self.expr(t);
             out.extend(quote!(let #name = #v;));
+        }
+        // The output buffers likewise.
+        let len = Literal::usize_unsuffixed(k.buf_len);
+        for (b, buf) in bufs.iter().enumerate() {
+            if k.lowered.outputs.iter().any(|o| o.buf as usize == b) {
+                out.extend(quote!(let #buf = &mut #buf[..#len];));
+            }
         }
         let mut written = vec![0usize; bufs.len()];
         for o in &k.lowered.outputs {

@@ -263,6 +263,8 @@ impl WheelsetSuspended {
     /// ∂M/∂m, ∂B/∂m, ∂C/∂m.
     fn dlinear_d_m(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
+        let dm = &mut dm[..4];
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -271,6 +273,7 @@ impl WheelsetSuspended {
     }
     /// ∂M/∂J, ∂B/∂J, ∂C/∂J.
     fn dlinear_d_J(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+        let dm = &mut dm[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -282,11 +285,14 @@ impl WheelsetSuspended {
         let t0 = p.V.powf(-0.5);
         let t1 = p.r0.powi(-2);
         let t2 = -(p.gamma * p.f * t0 * t1);
+        let t3 = p.f * t0 * t1;
+        let db = &mut db[..4];
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
-        db[0] = -(p.f * t0 * t1);
-        db[1] = p.f * t0 * t1;
+        db[0] = -t3;
+        db[1] = t3;
         db[2] = t2;
         dc[2] = t2;
     }
@@ -294,6 +300,8 @@ impl WheelsetSuspended {
     fn dlinear_d_gamma(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
         let t0 = p.f / (p.r0 * p.V.sqrt());
+        let db = &mut db[..4];
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -306,16 +314,20 @@ impl WheelsetSuspended {
         let t0 = p.r0.powi(-1);
         let t1 = p.V.powf(-0.5);
         let t2 = p.gamma * t0 * t1;
+        let t3 = t0 * t1;
+        let db = &mut db[..4];
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
-        db[0] = t0 * t1;
-        db[1] = -(t0 * t1);
+        db[0] = t3;
+        db[1] = -t3;
         db[2] = t2;
         dc[2] = t2;
     }
     /// ∂M/∂ky, ∂B/∂ky, ∂C/∂ky.
     fn dlinear_d_ky(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -323,6 +335,7 @@ impl WheelsetSuspended {
     }
     /// ∂M/∂kx, ∂B/∂kx, ∂C/∂kx.
     fn dlinear_d_kx(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -332,6 +345,7 @@ impl WheelsetSuspended {
     fn dlinear_d_b(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
         let t0 = 1.5 * p.b.sqrt();
+        let dm = &mut dm[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -344,10 +358,13 @@ impl WheelsetSuspended {
         let t0 = p.r0.powi(-1);
         let t1 = p.V.powf(-1.5);
         let t2 = -(0.5 * p.gamma * p.f * t0 * t1);
+        let t3 = 0.5 * p.f * t0 * t1;
+        let db = &mut db[..4];
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         dc.fill(0.0);
-        db[0] = -(0.5 * p.f * t0 * t1);
-        db[1] = 0.5 * p.f * t0 * t1;
+        db[0] = -t3;
+        db[1] = t3;
         db[2] = t2;
         db[3] = p.V.powi(-1);
         dc[2] = t2;
@@ -439,7 +456,9 @@ impl ::rail_runtime::SecondOrder for WheelsetSuspended {
     fn mass_into(&self, _t: f64, q: &[f64], m: &mut [f64]) {
         let p = &self.params;
         let d = &self.prologue;
+        let q = &q[..N_COORDS];
         let t0 = d[0] * q[Y] * q[PSI].cos();
+        let m = &mut m[..4];
         m[0] = p.m + p.J * q[PSI].sin().powi(2);
         m[1] = t0;
         m[2] = t0;
@@ -448,7 +467,10 @@ impl ::rail_runtime::SecondOrder for WheelsetSuspended {
     fn forcing_into(&self, t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
         let p = &self.params;
         let d = &self.prologue;
+        let q = &q[..N_COORDS];
+        let qd = &qd[..N_COORDS];
         let t0 = q[PSI].sin();
+        let h = &mut h[..2];
         h[0] = -::rail_runtime::elementary::table_step(&TABLE_1_X, &TABLE_1_Y, q[Y])
             - p.gamma
                 * ::rail_runtime::elementary::table_linear(&TABLE_0_X, &TABLE_0_Y, q[Y])
@@ -478,12 +500,16 @@ impl ::rail_runtime::Linear for WheelsetSuspended {
         let t1 = p.V.powf(-0.5);
         let t2 = p.b.powf(1.5);
         let t3 = p.gamma * p.f * t0 * t1;
+        let t4 = p.f * t0 * t1;
+        let m = &mut m[..4];
+        let b = &mut b[..4];
+        let c = &mut c[..4];
         m[0] = p.m;
         m[1] = t2;
         m[2] = t2;
         m[3] = p.J;
-        b[0] = p.f * t0 * t1;
-        b[1] = -(p.f * t0 * t1);
+        b[0] = t4;
+        b[1] = -t4;
         b[2] = t3;
         b[3] = p.V.ln();
         c[0] = p.ky;

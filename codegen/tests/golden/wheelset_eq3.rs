@@ -250,6 +250,7 @@ impl WheelsetSuspended {
     }
     /// ∂M/∂m, ∂B/∂m, ∂C/∂m.
     fn dlinear_d_m(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+        let dm = &mut dm[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -257,6 +258,7 @@ impl WheelsetSuspended {
     }
     /// ∂M/∂J, ∂B/∂J, ∂C/∂J.
     fn dlinear_d_J(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+        let dm = &mut dm[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -265,6 +267,7 @@ impl WheelsetSuspended {
     /// ∂M/∂r0, ∂B/∂r0, ∂C/∂r0.
     fn dlinear_d_r0(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -273,6 +276,8 @@ impl WheelsetSuspended {
     /// ∂M/∂d, ∂B/∂d, ∂C/∂d.
     fn dlinear_d_d(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
+        let db = &mut db[..4];
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -282,6 +287,7 @@ impl WheelsetSuspended {
     /// ∂M/∂gamma, ∂B/∂gamma, ∂C/∂gamma.
     fn dlinear_d_gamma(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -291,16 +297,20 @@ impl WheelsetSuspended {
     fn dlinear_d_f(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
         let t0 = p.V.powi(-1);
+        let t1 = 2.0 * t0;
+        let db = &mut db[..4];
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
-        db[0] = 2.0 * t0;
-        db[3] = 2.0 * t0 * p.d.powi(2);
+        db[0] = t1;
+        db[3] = t1 * p.d.powi(2);
         dc[1] = -2.0;
         dc[2] = 2.0 * p.d * p.gamma / p.r0;
     }
     /// ∂M/∂ky, ∂B/∂ky, ∂C/∂ky.
     fn dlinear_d_ky(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -309,6 +319,7 @@ impl WheelsetSuspended {
     /// ∂M/∂kx, ∂B/∂kx, ∂C/∂kx.
     fn dlinear_d_kx(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -317,6 +328,7 @@ impl WheelsetSuspended {
     /// ∂M/∂b, ∂B/∂b, ∂C/∂b.
     fn dlinear_d_b(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
+        let dc = &mut dc[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
@@ -326,11 +338,13 @@ impl WheelsetSuspended {
     fn dlinear_d_V(&self, dm: &mut [f64], db: &mut [f64], dc: &mut [f64]) {
         let p = &self.params;
         let t0 = p.V.powi(-2);
+        let t1 = 2.0 * p.f;
+        let db = &mut db[..4];
         dm.fill(0.0);
         db.fill(0.0);
         dc.fill(0.0);
-        db[0] = -(2.0 * p.f * t0);
-        db[3] = -(2.0 * p.f * p.d.powi(2) * t0);
+        db[0] = -(t1 * t0);
+        db[3] = -(t1 * p.d.powi(2) * t0);
     }
 }
 #[allow(
@@ -418,6 +432,7 @@ impl ::rail_runtime::Model for WheelsetSuspended {
 impl ::rail_runtime::SecondOrder for WheelsetSuspended {
     fn mass_into(&self, _t: f64, _q: &[f64], m: &mut [f64]) {
         let p = &self.params;
+        let m = &mut m[..4];
         m.fill(0.0);
         m[0] = p.m;
         m[3] = p.J;
@@ -425,6 +440,9 @@ impl ::rail_runtime::SecondOrder for WheelsetSuspended {
     fn forcing_into(&self, _t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
         let p = &self.params;
         let d = &self.prologue;
+        let q = &q[..N_COORDS];
+        let qd = &qd[..N_COORDS];
+        let h = &mut h[..2];
         h[0] = -(d[1] * (qd[Y] * d[0] - q[PSI])) - d[2] * q[Y];
         h[1] = -(d[3] * (p.d * qd[PSI] * d[0] + p.gamma * q[Y] / p.r0))
             - d[4] * q[PSI] * d[5];
@@ -444,14 +462,19 @@ impl ::rail_runtime::Linear for WheelsetSuspended {
     fn linear_into(&self, m: &mut [f64], b: &mut [f64], c: &mut [f64]) {
         let p = &self.params;
         let t0 = p.V.powi(-1);
+        let t1 = 2.0 * p.f;
+        let t2 = t1 * t0;
+        let m = &mut m[..4];
+        let b = &mut b[..4];
+        let c = &mut c[..4];
         m.fill(0.0);
         b.fill(0.0);
         m[0] = p.m;
         m[3] = p.J;
-        b[0] = 2.0 * p.f * t0;
-        b[3] = 2.0 * p.f * t0 * p.d.powi(2);
+        b[0] = t2;
+        b[3] = t2 * p.d.powi(2);
         c[0] = 2.0 * p.ky;
-        c[1] = -(2.0 * p.f);
+        c[1] = -t1;
         c[2] = 2.0 * p.d * p.gamma * p.f / p.r0;
         c[3] = 2.0 * p.kx * p.b.powi(2);
     }
