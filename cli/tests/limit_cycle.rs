@@ -75,5 +75,7 @@ fn bad_input_exits_2_and_no_cycle_exits_1() {
     // Below V_cr the motion decays: an analysis failure saying so.
     let out = rail(&["limit-cycle", FLANGE, "--speed", "100", "--t-max", "20"]);
     assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("decayed to rest"));
+    // The message names the speed parameter with its unit, not "at parameter 100".
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("error: at V = 100 m/s: the motion decayed to rest by t = "), "{err}");
 }

@@ -12,7 +12,8 @@
 use rail_runtime::Model;
 use rail_runtime::first_order::FirstOrder;
 use rail_runtime::periodic::{
-    BifurcationDiagram, ContinuationOptions, RampOptions, RampResult, ShootingOptions, continuation, ramp, shoot,
+    BifurcationDiagram, ContinuationOptions, Family, RampOptions, RampResult, ShootingOptions, continuation, ramp,
+    shoot,
 };
 use rail_runtime::stability::{CriticalOptions, critical_speed};
 
@@ -84,7 +85,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let mut p = FirstOrder::new(loaded.model);
     let start = args.start.detect(&mut p).map_err(|e| match e {
         Failure::Analysis(m) => {
-            Failure::Analysis(format!("no limit cycle to continue at the start speed {v0} m/s: {m}"))
+            // `m` says the speed ("at V = 120 m/s: ...").
+            Failure::Analysis(format!("no limit cycle to continue from the start speed: {m}"))
         }
         e => e,
     })?;
@@ -116,8 +118,9 @@ pub fn run(args: Args) -> Result<(), Failure> {
         None
     };
     if let Some(path) = &args.svg {
-        let svg =
-            diagram.to_svg(which, p.model().coord_unit(which), "m/s").map_err(|e| Failure::Analysis(e.to_string()))?;
+        let svg = diagram
+            .to_svg(which, p.model().coord_unit(which), &p.parameter_unit())
+            .map_err(|e| Failure::Analysis(e.to_string()))?;
         std::fs::write(path, svg)
             .map_err(|e| Failure::BadInput(format!("error: cannot write {}: {e}\n", path.display())))?;
     }

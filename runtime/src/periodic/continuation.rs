@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 
 use super::shooting::{Evaluation, PeriodicOrbit, ShootingOptions, evaluate, finish, inf_norm, newton_matrix};
-use super::{Family, PeriodicError};
+use super::{Family, ParameterLabel, PeriodicError};
 use crate::integrate::{Dopri5, Output};
 use nalgebra::{DMatrix, DVector};
 
@@ -134,8 +134,11 @@ fn run<P: Family>(
     tau[n] = opts.direction.signum();
     // Tangent at the start, oriented along the requested direction.
     let (e, dl) = eval_all(p, &u, s, &sc, &opts.shooting)?;
-    tau = tangent(&e, &dl, s, &sc, &tau)
-        .ok_or(PeriodicError::SingularJacobian { parameter: start.parameter, iteration: 0 })?;
+    tau = tangent(&e, &dl, s, &sc, &tau).ok_or_else(|| PeriodicError::SingularJacobian {
+        parameter: start.parameter,
+        label: ParameterLabel::of(p),
+        iteration: 0,
+    })?;
     let mut ds = opts.step;
     let end;
     loop {
@@ -259,7 +262,14 @@ fn eval_all<P: Family>(
     for (k, l) in [lambda + h, lambda - h].into_iter().enumerate() {
         p.set_parameter(l);
         let sol = Dopri5::new(opts.floquet.integrate.clone()).solve(p, 0.0, &x, t, Output::Times(vec![]), &mut []);
-        ends[k] = sol.map_err(|source| PeriodicError::Integrate { parameter: l, stage: "∂F/∂λ", source })?.x_final;
+        ends[k] = sol
+            .map_err(|source| PeriodicError::Integrate {
+                parameter: l,
+                label: ParameterLabel::of(p),
+                stage: "∂F/∂λ",
+                source,
+            })?
+            .x_final;
     }
     p.set_parameter(lambda);
     let dl = DVector::from_iterator(n, ends[0].iter().zip(&ends[1]).map(|(a, b)| (a - b) / (2.0 * h)));
@@ -320,6 +330,7 @@ fn correct<P: Family>(
         if iteration == opts.max_corrector {
             return Err(PeriodicError::NewtonNoConvergence {
                 parameter: lambda,
+                label: ParameterLabel::of(p),
                 iterations: iteration,
                 residual: norm,
                 tolerance,
@@ -332,10 +343,11 @@ fn correct<P: Family>(
         let mut g = DVector::zeros(n + 1);
         g.rows_mut(0, n).copy_from(&e.residual);
         g[n] = tau.dot(&(&u - pred));
-        let delta = a
-            .lu()
-            .solve(&(-g))
-            .ok_or(PeriodicError::SingularJacobian { parameter: lambda, iteration: iteration + 1 })?;
+        let delta = a.lu().solve(&(-g)).ok_or_else(|| PeriodicError::SingularJacobian {
+            parameter: lambda,
+            label: ParameterLabel::of(p),
+            iteration: iteration + 1,
+        })?;
         u += delta;
     }
     unreachable!("the loop returns at iteration max_corrector")

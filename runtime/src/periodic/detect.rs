@@ -2,7 +2,7 @@
 
 use serde::Serialize;
 
-use super::{Family, Measured, PeriodicError, amplitude_names, integrate_measuring, relative_change};
+use super::{Family, Measured, ParameterLabel, PeriodicError, amplitude_names, integrate_measuring, relative_change};
 use crate::integrate::{Direction, Dopri5, Event, IntegrateError, Options, Output, Problem};
 
 /// How [`detect`] integrates and when it calls a cycle settled.
@@ -67,6 +67,7 @@ pub struct LimitCycle {
 /// `t_max − t_transient` passes without a crossing.
 pub fn detect<P: Family>(p: &mut P, x0: &[f64], opts: &DetectOptions) -> Result<LimitCycle, PeriodicError> {
     let lambda = p.parameter();
+    let label = ParameterLabel::of(p);
     check(p, x0, opts.section)?;
     if !(opts.t_transient >= 0.0 && opts.t_max > opts.t_transient && opts.t_max.is_finite()) {
         return Err(PeriodicError::BadInput(format!(
@@ -74,7 +75,10 @@ pub fn detect<P: Family>(p: &mut P, x0: &[f64], opts: &DetectOptions) -> Result<
             opts.t_transient, opts.t_max
         )));
     }
-    let fail = |stage| move |source| PeriodicError::Integrate { parameter: lambda, stage, source };
+    let fail = |stage| {
+        let label = label.clone();
+        move |source| PeriodicError::Integrate { parameter: lambda, label, stage, source }
+    };
     let (mut t, mut x) = (0.0, x0.to_vec());
     if opts.t_transient > 0.0 {
         let sol = Dopri5::new(opts.integrate.clone())
@@ -105,7 +109,7 @@ pub fn detect<P: Family>(p: &mut P, x0: &[f64], opts: &DetectOptions) -> Result<
         }
         let peak = m.amplitude.iter().fold(0.0_f64, |a, b| a.max(*b));
         if peak < opts.rest {
-            return Err(PeriodicError::Decayed { parameter: lambda, t: m.t_final, amplitude: peak });
+            return Err(PeriodicError::Decayed { parameter: lambda, label, t: m.t_final, amplitude: peak });
         }
         let period = m.t_final - t;
         cycles += 1;
@@ -132,7 +136,7 @@ pub fn detect<P: Family>(p: &mut P, x0: &[f64], opts: &DetectOptions) -> Result<
         previous = Some((period, m.amplitude));
         (t, x) = (m.t_final, m.x_final);
     }
-    Err(PeriodicError::NotSettled { parameter: lambda, t_max: opts.t_max, cycles, relative_change: change })
+    Err(PeriodicError::NotSettled { parameter: lambda, label, t_max: opts.t_max, cycles, relative_change: change })
 }
 
 /// The run reached t_max without crossing: at rest (decayed) or not.
@@ -143,9 +147,19 @@ fn no_crossing<P: Family>(p: &P, m: &Measured, lambda: f64, opts: &DetectOptions
     let at_rest = m.x_final.iter().all(|v| v.abs() < opts.rest);
     if at_rest {
         let amplitude = m.x_final.iter().fold(0.0_f64, |a, b| a.max(b.abs()));
-        return Err(PeriodicError::Decayed { parameter: lambda, t: m.t_final, amplitude });
+        return Err(PeriodicError::Decayed {
+            parameter: lambda,
+            label: ParameterLabel::of(p),
+            t: m.t_final,
+            amplitude,
+        });
     }
-    Err(PeriodicError::NoCrossing { parameter: lambda, t: m.t_final, component: p.state_name(opts.section) })
+    Err(PeriodicError::NoCrossing {
+        parameter: lambda,
+        label: ParameterLabel::of(p),
+        t: m.t_final,
+        component: p.state_name(opts.section),
+    })
 }
 
 fn check<P: Family>(p: &P, x0: &[f64], section: usize) -> Result<(), PeriodicError> {
@@ -248,6 +262,7 @@ pub fn ramp<P: Family>(p: &mut P, x0: &[f64], opts: &RampOptions) -> Result<Ramp
         )));
     }
     let saved = p.parameter();
+    let label = ParameterLabel::of(p);
     let slope = if opts.to < opts.from { -opts.rate } else { opts.rate };
     let t_end = (opts.to - opts.from) / slope;
     let event = match p.derivative_index(i) {
@@ -271,7 +286,8 @@ pub fn ramp<P: Family>(p: &mut P, x0: &[f64], opts: &RampOptions) -> Result<Ramp
     let sol =
         Dopri5::new(opts.integrate.clone()).solve(&mut ramped, 0.0, x0, t_end, Output::Times(vec![]), &mut events);
     p.set_parameter(saved);
-    let sol = sol.map_err(|source| PeriodicError::Integrate { parameter: opts.from, stage: "speed ramp", source })?;
+    let sol =
+        sol.map_err(|source| PeriodicError::Integrate { parameter: opts.from, label, stage: "speed ramp", source })?;
     let extrema: Vec<(f64, f64)> = sol.events.iter().map(|h| (opts.from + slope * h.t, h.x[i].abs())).collect();
     let mut largest = 0.0_f64;
     let mut died_at = None;
@@ -313,7 +329,8 @@ mod tests {
         let opts = DetectOptions { t_max: 80.0, ..DetectOptions::default() };
         let err = detect(&mut p, &[0.1, 0.0], &opts).unwrap_err();
         assert!(matches!(err, PeriodicError::Decayed { .. }), "{err}");
-        assert!(err.to_string().contains("decayed to rest"));
+        // Hopf names its parameter `mu` and gives no unit (dimensionless).
+        assert!(err.to_string().starts_with("at mu = -0.5: the motion decayed to rest by t = "), "{err}");
     }
 
     #[test]
@@ -354,7 +371,7 @@ mod tests {
         let opts = DetectOptions { t_transient: 2.0, t_max: 4.0, ..DetectOptions::default() };
         let err = detect(&mut Blowup, &[1.0], &opts).unwrap_err();
         match &err {
-            PeriodicError::Integrate { parameter, stage, source } => {
+            PeriodicError::Integrate { parameter, stage, source, .. } => {
                 assert_eq!((*parameter, *stage), (7.0, "transient"));
                 let t = match source {
                     IntegrateError::StepSizeUnderflow { t, .. } | IntegrateError::NonFinite { t, .. } => *t,

@@ -59,6 +59,34 @@ pub trait Family: Problem + Clone {
     fn parameter_name(&self) -> String {
         "lambda".into()
     }
+    /// Unit of the parameter, SI (for reports; empty when dimensionless).
+    fn parameter_unit(&self) -> String {
+        String::new()
+    }
+}
+
+/// The continuation parameter as reports and errors name it: `V` in `m/s`.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct ParameterLabel {
+    pub name: String,
+    pub unit: String,
+}
+
+impl ParameterLabel {
+    /// The name and unit `p` gives its parameter (boxed, as [`PeriodicError`] holds it: two
+    /// strings inline would make every `Result` of this module large).
+    pub fn of<P: Family>(p: &P) -> Box<ParameterLabel> {
+        Box::new(ParameterLabel { name: p.parameter_name(), unit: p.parameter_unit() })
+    }
+
+    /// `V = 100 m/s` (`mu = -0.1` without a unit, `parameter 100` without a name).
+    pub fn at(&self, value: f64) -> String {
+        match (self.name.is_empty(), self.unit.is_empty()) {
+            (true, _) => format!("parameter {value}"),
+            (false, true) => format!("{} = {value}", self.name),
+            (false, false) => format!("{} = {value} {}", self.name, self.unit),
+        }
+    }
 }
 
 /// A second-order model in first-order form; λ is the forward speed, the amplitudes are those
@@ -82,28 +110,36 @@ impl<M: SecondOrder + Clone> Family for FirstOrder<M> {
             None => "V".into(),
         }
     }
+    fn parameter_unit(&self) -> String {
+        match self.model().speed_index() {
+            Some(i) => self.model().param_unit(i).to_string(),
+            None => "m/s".into(),
+        }
+    }
 }
 
-/// Why a limit-cycle analysis failed.
+/// Why a limit-cycle analysis failed. `parameter` is the value of the continuation parameter
+/// where it happened, `label` its name and unit ([`ParameterLabel::of`] the system), so that
+/// the message reads "at V = 100 m/s".
 #[derive(Clone, Debug, PartialEq)]
 pub enum PeriodicError {
     /// The integrator failed (its error names the time and the component).
-    Integrate { parameter: f64, stage: &'static str, source: IntegrateError },
+    Integrate { parameter: f64, label: Box<ParameterLabel>, stage: &'static str, source: IntegrateError },
     /// The monodromy matrix or its eigenvalues could not be computed.
-    Floquet { parameter: f64, source: FloquetError },
+    Floquet { parameter: f64, label: Box<ParameterLabel>, source: FloquetError },
     /// The motion decayed to rest: the amplitude of a whole cycle fell below the rest level, or
     /// no section crossing happened and the state is at rest.
-    Decayed { parameter: f64, t: f64, amplitude: f64 },
+    Decayed { parameter: f64, label: Box<ParameterLabel>, t: f64, amplitude: f64 },
     /// No section crossing for a whole window while the motion is not at rest (a drift, or a
     /// section that the orbit does not cross).
-    NoCrossing { parameter: f64, t: f64, component: String },
+    NoCrossing { parameter: f64, label: Box<ParameterLabel>, t: f64, component: String },
     /// Cycles were still changing at `t_max`.
-    NotSettled { parameter: f64, t_max: f64, cycles: usize, relative_change: f64 },
+    NotSettled { parameter: f64, label: Box<ParameterLabel>, t_max: f64, cycles: usize, relative_change: f64 },
     /// Newton's method did not reach the tolerance.
-    NewtonNoConvergence { parameter: f64, iterations: usize, residual: f64, tolerance: f64 },
+    NewtonNoConvergence { parameter: f64, label: Box<ParameterLabel>, iterations: usize, residual: f64, tolerance: f64 },
     /// The Newton matrix is singular (a multiplier 1 besides the trivial one: a bifurcation
     /// point, or a section the flow does not cross transversally).
-    SingularJacobian { parameter: f64, iteration: usize },
+    SingularJacobian { parameter: f64, label: Box<ParameterLabel>, iteration: usize },
     /// An unusable argument, said in words.
     BadInput(String),
 }
@@ -111,29 +147,34 @@ pub enum PeriodicError {
 impl fmt::Display for PeriodicError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            PeriodicError::Integrate { parameter, stage, source } => {
-                write!(f, "at parameter {parameter}: integration failed ({stage}): {source}")
+            PeriodicError::Integrate { parameter, label, stage, source } => {
+                write!(f, "at {}: integration failed ({stage}): {source}", label.at(*parameter))
             }
-            PeriodicError::Floquet { parameter, source } => write!(f, "at parameter {parameter}: {source}"),
-            PeriodicError::Decayed { parameter, t, amplitude } => write!(
+            PeriodicError::Floquet { parameter, label, source } => write!(f, "at {}: {source}", label.at(*parameter)),
+            PeriodicError::Decayed { parameter, label, t, amplitude } => write!(
                 f,
-                "at parameter {parameter}: the motion decayed to rest by t = {t} s (cycle amplitude {amplitude:.3e}): no limit cycle from this start"
+                "at {}: the motion decayed to rest by t = {t} s (cycle amplitude {amplitude:.3e}): no limit cycle from this start",
+                label.at(*parameter)
             ),
-            PeriodicError::NoCrossing { parameter, t, component } => write!(
+            PeriodicError::NoCrossing { parameter, label, t, component } => write!(
                 f,
-                "at parameter {parameter}: `{component}` did not cross the section upward up to t = {t} s although the motion is not at rest"
+                "at {}: `{component}` did not cross the section upward up to t = {t} s although the motion is not at rest",
+                label.at(*parameter)
             ),
-            PeriodicError::NotSettled { parameter, t_max, cycles, relative_change } => write!(
+            PeriodicError::NotSettled { parameter, label, t_max, cycles, relative_change } => write!(
                 f,
-                "at parameter {parameter}: the oscillation did not settle by t_max = {t_max} s ({cycles} cycles, last relative change {relative_change:.3e}); raise t_max or loosen the tolerance"
+                "at {}: the oscillation did not settle by t_max = {t_max} s ({cycles} cycles, last relative change {relative_change:.3e}); raise t_max or loosen the tolerance",
+                label.at(*parameter)
             ),
-            PeriodicError::NewtonNoConvergence { parameter, iterations, residual, tolerance } => write!(
+            PeriodicError::NewtonNoConvergence { parameter, label, iterations, residual, tolerance } => write!(
                 f,
-                "at parameter {parameter}: Newton's method did not converge in {iterations} iterations (residual {residual:.3e}, tolerance {tolerance:.3e})"
+                "at {}: Newton's method did not converge in {iterations} iterations (residual {residual:.3e}, tolerance {tolerance:.3e})",
+                label.at(*parameter)
             ),
-            PeriodicError::SingularJacobian { parameter, iteration } => write!(
+            PeriodicError::SingularJacobian { parameter, label, iteration } => write!(
                 f,
-                "at parameter {parameter}: the shooting Jacobian is singular at Newton iteration {iteration} (a second multiplier at 1, or a section not crossed transversally)"
+                "at {}: the shooting Jacobian is singular at Newton iteration {iteration} (a second multiplier at 1, or a section not crossed transversally)",
+                label.at(*parameter)
             ),
             PeriodicError::BadInput(s) => f.write_str(s),
         }
@@ -268,5 +309,22 @@ pub(crate) mod hopf {
         fn parameter_name(&self) -> String {
             "mu".into()
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_name_the_parameter_with_its_unit() {
+        let label = Box::new(ParameterLabel { name: "V".into(), unit: "m/s".into() });
+        let err = PeriodicError::SingularJacobian { parameter: 100.0, label, iteration: 3 };
+        assert_eq!(
+            err.to_string(),
+            "at V = 100 m/s: the shooting Jacobian is singular at Newton iteration 3 (a second multiplier at 1, or a section not crossed transversally)"
+        );
+        // Without a name (a hand-built error) it falls back to the bare value.
+        assert_eq!(ParameterLabel::default().at(2.5), "parameter 2.5");
     }
 }

@@ -3,7 +3,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-use super::{Family, PeriodicError, amplitude_names, integrate_measuring};
+use super::{Family, ParameterLabel, PeriodicError, amplitude_names, integrate_measuring};
 use crate::eigen::C64;
 use crate::floquet::{self, FloquetOptions, Multiplier};
 
@@ -80,11 +80,16 @@ pub(super) fn evaluate<P: Family>(
     opts: &FloquetOptions,
 ) -> Result<Evaluation, PeriodicError> {
     let lambda = p.parameter();
-    let prop = floquet::propagate(p, 0.0, x0, period, opts)
-        .map_err(|source| PeriodicError::Floquet { parameter: lambda, source })?;
+    let label = ParameterLabel::of(p);
+    let prop = floquet::propagate(p, 0.0, x0, period, opts).map_err(|source| PeriodicError::Floquet {
+        parameter: lambda,
+        label: label.clone(),
+        source,
+    })?;
     let mut f_end = vec![0.0; x0.len()];
     p.rhs_into(period, &prop.x_end, &mut f_end).map_err(|source| PeriodicError::Integrate {
         parameter: lambda,
+        label,
         stage: "f at the end of the period",
         source,
     })?;
@@ -137,6 +142,7 @@ pub fn shoot<P: Family>(
     opts: &ShootingOptions,
 ) -> Result<PeriodicOrbit, PeriodicError> {
     let lambda = p.parameter();
+    let label = ParameterLabel::of(p);
     let n = p.dim();
     if x0.len() != n || opts.section >= n || !(period.is_finite() && period > 0.0) {
         return Err(PeriodicError::BadInput(format!(
@@ -159,6 +165,7 @@ pub fn shoot<P: Family>(
         if iterations >= opts.max_iterations {
             return Err(PeriodicError::NewtonNoConvergence {
                 parameter: lambda,
+                label,
                 iterations,
                 residual: norm,
                 tolerance,
@@ -166,10 +173,11 @@ pub fn shoot<P: Family>(
         }
         iterations += 1;
         let j = newton_matrix(&e, opts.section);
-        let delta = j
-            .lu()
-            .solve(&(-&e.residual))
-            .ok_or(PeriodicError::SingularJacobian { parameter: lambda, iteration: iterations })?;
+        let delta = j.lu().solve(&(-&e.residual)).ok_or_else(|| PeriodicError::SingularJacobian {
+            parameter: lambda,
+            label: label.clone(),
+            iteration: iterations,
+        })?;
         // Backtracking: halve the step while the residual grows (at most 6 times).
         let mut scale = 1.0;
         loop {
@@ -185,6 +193,7 @@ pub fn shoot<P: Family>(
             } else if scale < 0.02 {
                 return Err(PeriodicError::NewtonNoConvergence {
                     parameter: lambda,
+                    label,
                     iterations,
                     residual: norm,
                     tolerance: opts.tol * inf_norm(&x),
@@ -208,10 +217,15 @@ pub(super) fn finish<P: Family>(
 ) -> Result<PeriodicOrbit, PeriodicError> {
     let opts = &shooting.floquet;
     let lambda = p.parameter();
-    let m = integrate_measuring(p, 0.0, &x, period, None, &opts.integrate)
-        .map_err(|source| PeriodicError::Integrate { parameter: lambda, stage: "amplitude over the period", source })?;
-    let report = floquet::report(&e.monodromy, period, opts.neutral_tol)
-        .map_err(|source| PeriodicError::Floquet { parameter: lambda, source })?;
+    let label = ParameterLabel::of(p);
+    let m = integrate_measuring(p, 0.0, &x, period, None, &opts.integrate).map_err(|source| {
+        PeriodicError::Integrate { parameter: lambda, label: label.clone(), stage: "amplitude over the period", source }
+    })?;
+    let report = floquet::report(&e.monodromy, period, opts.neutral_tol).map_err(|source| PeriodicError::Floquet {
+        parameter: lambda,
+        label,
+        source,
+    })?;
     let multipliers = report.multipliers;
     let trivial = trivial_index(&multipliers);
     let max_nontrivial_modulus =
