@@ -169,20 +169,27 @@ pub fn match_by_prediction(
     if predicted.len() != n || previous.len() != n || last_error.len() != n {
         return None;
     }
-    let scale = values.iter().map(|z| z.norm()).fold(0.0, f64::max);
+    // Distances compared squared: this runs for every step of a locus over n² pairs, and the
+    // square roots (libm's hypot behind `norm`) were a seventh of a 1000-point locus.
+    let scale = values.iter().map(|z| z.norm_sqr()).fold(0.0, f64::max).sqrt();
     let tau = COINCIDENT * scale;
+    let tau2 = tau * tau;
     // cluster[j]: the smallest index of a root coinciding with root j.
     let cluster: Vec<usize> =
-        (0..n).map(|j| (0..n).find(|&k| (values[k] - values[j]).norm() <= tau).unwrap_or(j)).collect();
+        (0..n).map(|j| (0..n).find(|&k| (values[k] - values[j]).norm_sqr() <= tau2).unwrap_or(j)).collect();
     let mut nearest = vec![0; n];
     let mut clear = vec![false; n];
+    let mut d2 = vec![0.0; n];
     for (i, p) in predicted.iter().enumerate() {
-        let dist = |j: usize| (values[j] - p).norm();
-        nearest[i] = (0..n).min_by(|&a, &b| dist(a).total_cmp(&dist(b)))?;
-        let runner_up = (0..n).filter(|&j| cluster[j] != cluster[nearest[i]]).map(dist).fold(f64::INFINITY, f64::min);
+        for (d, v) in d2.iter_mut().zip(values) {
+            *d = (v - p).norm_sqr();
+        }
+        nearest[i] = (0..n).min_by(|&a, &b| d2[a].total_cmp(&d2[b]))?;
+        let runner_up2 =
+            (0..n).filter(|&j| cluster[j] != cluster[nearest[i]]).map(|j| d2[j]).fold(f64::INFINITY, f64::min);
         // A nearest root that lies close by coincidence (the whole cluster shifted by more
         // than its spacing) is caught by the predictor's error at the previous step.
-        clear[i] = dist(nearest[i]).max(last_error[i]) <= SEPARATION * runner_up;
+        clear[i] = d2[nearest[i]].sqrt().max(last_error[i]) <= SEPARATION * runner_up2.sqrt();
     }
     let real = |z: &C64| z.im == 0.0;
     let mut result = vec![usize::MAX; n];
@@ -222,8 +229,15 @@ pub fn match_by_prediction(
             claims[cluster[nearest[i]]].push(i);
         }
     }
+    let mut assigned = vec![false; n];
+    for &j in result.iter().filter(|&&j| j != usize::MAX) {
+        assigned[j] = true;
+    }
     for (key, branches) in claims.iter().enumerate() {
-        let members: Vec<usize> = (0..n).filter(|&j| cluster[j] == key && !result.contains(&j)).collect();
+        if branches.is_empty() {
+            continue;
+        }
+        let members: Vec<usize> = (0..n).filter(|&j| cluster[j] == key && !assigned[j]).collect();
         if !branches.is_empty() && members.len() != branches.len() {
             return None;
         }
