@@ -9,7 +9,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rail_runtime::LinearExt;
-use rail_runtime::eigen::{Vectors, eig, first_order};
+use rail_runtime::eigen::{Vectors, eig, eig_faer, first_order};
 use rail_runtime::locus::{LocusOptions, root_locus};
 use rail_runtime::model::Model;
 use rail_runtime::reference::HandModel;
@@ -25,6 +25,16 @@ fn linear(c: &mut Criterion) {
     let a = first_order(&model.linear()).unwrap();
     c.bench_function("eig_values_36", |b| b.iter(|| eig(black_box(&a), Vectors::None).unwrap()));
     c.bench_function("eig_left_right_36", |b| b.iter(|| eig(black_box(&a), Vectors::LeftAndRight).unwrap()));
+    // The same two through faer's evd_real (what eig used before our own QR, hqr).
+    c.bench_function("eig_values_36_faer", |b| b.iter(|| eig_faer(black_box(&a), Vectors::None).unwrap()));
+    c.bench_function("eig_left_right_36_faer", |b| b.iter(|| eig_faer(black_box(&a), Vectors::LeftAndRight).unwrap()));
+    let mut ring = HandModel::wheelset_chain(9, true);
+    ring.set_speed(120.0);
+    let a_ring = first_order(&ring.linear()).unwrap();
+    c.bench_function("eig_left_right_36_ring", |b| b.iter(|| eig(black_box(&a_ring), Vectors::LeftAndRight).unwrap()));
+    c.bench_function("eig_left_right_36_ring_faer", |b| {
+        b.iter(|| eig_faer(black_box(&a_ring), Vectors::LeftAndRight).unwrap())
+    });
     c.bench_function("h_max_36", |b| b.iter(|| stability_margin(black_box(&model.linear())).unwrap()));
     let opts = CriticalOptions::default();
     c.bench_function("critical_speed_36", |b| b.iter(|| critical_speed(black_box(&mut model), &opts).unwrap()));
