@@ -5,7 +5,8 @@
 //!   K, the Poincaré degree of instability = number of negative eigenvalues of K, presence of
 //!   G and N) and turned into the Kelvin–Tait–Chetaev statements it supports;
 //! - the Lyapunov equation `AᵀP + PA = −Q` has been solved by Bartels–Stewart: balance A,
-//!   reduce it to real Schur form `A = U T Uᵀ` (nalgebra's Schur with an iteration cap), solve
+//!   reduce it to real Schur form `A = U T Uᵀ` ([`crate::eigen::hqr::schur`], whose QR has an
+//!   iteration cap and reports non-convergence; nalgebra's hung on rail-like matrices), solve
 //!   `TᵀX + XT = −UᵀQU` block by block (1×1 and 2×2 diagonal blocks), `P = U X Uᵀ`; the
 //!   relative residual is reported;
 //! - Verbitskii's sufficient condition (seed 2 §5 theorem, refs. [22]) has been checked: with
@@ -31,7 +32,7 @@ use crate::model::{Linear, LinearExt, LinearMatrices};
 /// Eigenvalues of a symmetric matrix within this fraction of the largest count as zero.
 pub const DEFINITENESS_TOL: f64 = 1e-12;
 
-/// Iteration cap of nalgebra's Schur and symmetric QR, per matrix order.
+/// Iteration cap of nalgebra's symmetric QR, per matrix order.
 const QR_ITER_PER_ORDER: usize = 100;
 
 /// The sign structure of a symmetric matrix's eigenvalues.
@@ -186,9 +187,10 @@ pub fn solve_lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>
     let mut ab = a.clone();
     let dscale = nalgebra::linalg::balancing::balance_parlett_reinsch(&mut ab);
     let qb = DMatrix::from_fn(n, n, |i, j| dscale[i] * q[(i, j)] * dscale[j]);
-    let schur = nalgebra::linalg::Schur::try_new(ab.clone(), f64::EPSILON, QR_ITER_PER_ORDER * n)
-        .ok_or(AnalysisError::NoConvergence { order: n, residual: f64::INFINITY, speed: None })?;
-    let (u, t) = schur.unpack();
+    let mut t = ab.clone();
+    let (_, z) = crate::eigen::hqr::schur(t.as_mut_slice(), n)
+        .map_err(|_| AnalysisError::NoConvergence { order: n, residual: f64::INFINITY, speed: None })?;
+    let u = DMatrix::from_vec(n, n, z);
     let f = u.transpose() * &qb * &u;
     let x = solve_quasi_triangular(&t, &(-f), ab.norm())?;
     let pb = &u * x * u.transpose();
