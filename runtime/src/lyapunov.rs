@@ -188,8 +188,11 @@ pub fn solve_lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>
     let dscale = nalgebra::linalg::balancing::balance_parlett_reinsch(&mut ab);
     let qb = DMatrix::from_fn(n, n, |i, j| dscale[i] * q[(i, j)] * dscale[j]);
     let mut t = ab.clone();
-    let (_, z) = crate::eigen::hqr::schur(t.as_mut_slice(), n)
-        .map_err(|_| AnalysisError::NoConvergence { order: n, residual: f64::INFINITY, speed: None })?;
+    let (_, z) = crate::eigen::hqr::schur(t.as_mut_slice(), n).map_err(|_| AnalysisError::NoConvergence {
+        order: n,
+        residual: f64::INFINITY,
+        speed: None,
+    })?;
     let u = DMatrix::from_vec(n, n, z);
     let f = u.transpose() * &qb * &u;
     let x = solve_quasi_triangular(&t, &(-f), ab.norm())?;
