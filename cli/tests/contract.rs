@@ -158,10 +158,14 @@ fn bad_input_exits_2_with_a_located_diagnostic() {
 
 #[test]
 fn analysis_failure_exits_1_and_says_why() {
-    // A zero mass makes M singular: the first-order form cannot be built.
-    let out = rail(&["eig", "models/wheelset_suspended.rail", "--set", "m=0"]);
+    // A tiny mass makes M numerically singular: M = diag(m, J) = diag(1e-12, 800) has the
+    // condition estimate 8e14 above the limit 1e13, so the first-order form cannot be built.
+    // (A zero mass is bad input: `--set` values are checked like the file's, exit 2.)
+    let out = rail(&["eig", "models/wheelset_suspended.rail", "--set", "m=1e-12"]);
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("singular"), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = rail(&["eig", "models/wheelset_suspended.rail", "--set", "m=0"]);
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 #[test]
