@@ -23,8 +23,20 @@ fn rejected(args: &[&str]) -> String {
 #[test]
 fn a_load_amplitude_of_one_or_more_is_rejected_at_the_input_line() {
     // N(t) = N0 (1 + a sin(2π x/L)) turns negative for |a| ≥ 1, and f (N/N0)^(2/3) is NaN.
-    let err =
-        rejected(&["simulate", "models/wheelset_load.rail", "--set", "a_load=1.2", "--speed", "30", "--t-end", "1"]);
+    // `--set f=...` is valid and has nothing to do with the amplitude: it is not named.
+    let err = rejected(&[
+        "simulate",
+        "models/wheelset_load.rail",
+        "--set",
+        "f=5e6",
+        "--set",
+        "a_load=1.2",
+        "--speed",
+        "30",
+        "--t-end",
+        "1",
+    ]);
+    assert!(!err.contains("--set f="), "{err}");
     assert!(
         err.contains(
             "error: `--set a_load=1.2`: the relative load amplitude must be less than 1 in magnitude, it is 1.2"
