@@ -5,19 +5,24 @@
 //! operand as the Rust emitter prints it, so the tape performs the same floating-point
 //! operations in the same order as generated code. Registers: inputs and constants at fixed
 //! places, temporaries allocated from a free list (a register is freed after its last read),
-//! so the register file stays about as small as the widest point of any kernel.
+//! so the register file stays about as small as the widest point of any kernel. A product read
+//! once by the operation right after it is fused into that operation (`Mul3`, `MulAdd`,
+//! `MulSub`, `SubMul`, `NegMul`): the same roundings in the same order, one dispatch fewer.
 //!
 //! The parameter prologue ([`KernelSet::prologue`]) becomes the tape's prologue block: entry k
 //! is flattened and stored into prologue register k, which the mass and forcing blocks read.
 //!
 //! After [`compile`] holds: the tape passes [`Tape::check`]; constants are deduplicated by
-//! bits, in order of first use over the prologue and the kernels mass, forcing, linear, ∂/∂p.
+//! bits, in order of first use over the prologue and the kernels mass, forcing, linear, ∂/∂p;
+//! a model whose registers, outputs or tables do not fit the tape's `u16` indices is an error.
 
 use std::collections::HashMap;
 
 use rail_dsl::diag::Diagnostic;
 use rail_dsl::ir;
-use rail_runtime::tape::{Block, CoordInfo, Instr, ModelInfo, ParamInfo, Reg, Tape, TapeModel, TapeTable};
+use rail_runtime::tape::{
+    Block, CoordInfo, Instr, MAX_REGS, ModelInfo, ParamInfo, Reg, TAPE_FORMAT, Tape, TapeModel, TapeTable,
+};
 
 use crate::eom::Eom;
 use crate::kernel::{KernelSet, LExpr, Slot};
@@ -33,7 +38,7 @@ pub fn tape_model(model: &ir::Model) -> Result<TapeModel, Vec<Diagnostic>> {
 /// [`tape_model`] from equations already derived.
 pub fn tape_model_from_eom(eom: &Eom) -> Result<TapeModel, Vec<Diagnostic>> {
     let kernels = KernelSet::new(eom)?;
-    let tape = compile(&kernels, &eom.arena);
+    let tape = compile(&kernels, &eom.arena).map_err(|e| vec![Diagnostic::error(eom.model.spans.model, e)])?;
     TapeModel::new(model_info(&eom.model), tape).map_err(|e| {
         vec![Diagnostic::error(eom.model.spans.model, format!("internal error: the tape compiler produced an {e}"))]
     })
@@ -54,50 +59,67 @@ pub fn model_info(model: &ir::Model) -> ModelInfo {
     }
 }
 
-/// Flattens every kernel into one tape.
-pub fn compile(kernels: &KernelSet, arena: &Arena) -> Tape {
+/// Flattens every kernel into one tape; `Err` says why the model does not fit the tape's
+/// `u16` registers and indices.
+pub fn compile(kernels: &KernelSet, arena: &Arena) -> Result<Tape, String> {
     let n_params = kernels.n_params as u32;
     let n_coords = kernels.n as u32;
-    let first_const = n_params + 2 * n_coords + 1;
-    let mut consts = Consts { first: first_const, values: Vec::new(), index: HashMap::new() };
-    // Constant registers are only known after all kernels are flattened, so blocks are first
-    // built with constant numbers in a separate space, then relocated.
+    let first_const = u64::from(n_params) + 2 * u64::from(n_coords) + 1;
+    // The constants in order of first use, as the flattener meets them: then every register
+    // is known before flattening (constants, then prologue values, then temporaries).
+    let mut consts = Consts { values: Vec::new(), index: HashMap::new(), bad_powi: None };
+    for e in kernels.prologue.iter() {
+        consts.collect(e);
+    }
+    for k in kernels.all() {
+        for e in k.lowered.temps.iter().chain(k.lowered.outputs.iter().map(|o| &o.value)) {
+            consts.collect(e);
+        }
+    }
+    let n_cached = kernels.prologue.len() as u64;
+    let first_cached = first_const + consts.values.len() as u64;
+    let first_temp = first_cached + n_cached;
+    let too_big = |what: String| format!("the model is too large for the tape: {what}");
+    if let Some(k) = consts.bad_powi {
+        return Err(format!("the integer power {k} does not fit the tape's 16-bit exponent"));
+    }
+    if first_temp > MAX_REGS as u64 {
+        return Err(too_big(format!("{first_temp} inputs and constants, at most {MAX_REGS} registers")));
+    }
+    if (kernels.n * kernels.n).max(kernels.prologue.len()) > usize::from(u16::MAX) + 1 {
+        return Err(too_big(format!("{} coordinates", kernels.n)));
+    }
     let table_ids = kernels.tables();
-    let table_index: HashMap<TableId, u32> = table_ids.iter().enumerate().map(|(i, &t)| (t, i as u32)).collect();
-    let mut raw_blocks = Vec::new();
+    let table_index: HashMap<TableId, u16> = table_ids.iter().enumerate().map(|(i, &t)| (t, i as u16)).collect();
+    if table_ids.len() > usize::from(u16::MAX) + 1 {
+        return Err(too_big(format!("{} tables", table_ids.len())));
+    }
+    let layout = Layout { n_params, n_coords, first_cached: first_cached as u32, first_temp: first_temp as u32 };
+    let mut blocks = Vec::new();
     let mut peak = 0u32;
+    let new_flattener = |temps: usize| Flattener {
+        layout,
+        consts: &consts,
+        first_const: first_const as u32,
+        table_index: &table_index,
+        instrs: Vec::new(),
+        free: Vec::new(),
+        next: 0,
+        temp_regs: Vec::new(),
+        temp_uses: vec![0; temps],
+    };
     {
-        let mut f = Flattener {
-            n_params,
-            n_coords,
-            consts: &mut consts,
-            table_index: &table_index,
-            instrs: Vec::new(),
-            free: Vec::new(),
-            next: 0,
-            temp_regs: Vec::new(),
-            temp_uses: Vec::new(),
-        };
+        let mut f = new_flattener(0);
         for (k, e) in kernels.prologue.iter().enumerate() {
             let r = f.expr(e);
-            f.instrs.push(Instr::Store { buf: 0, idx: k as u32, src: r.reg });
+            f.instrs.push(Instr::Store { buf: 0, idx: k as u16, src: r.reg });
             f.release(r);
         }
         peak = peak.max(f.next);
-        raw_blocks.push(f.instrs);
+        blocks.push(Block { instrs: f.instrs });
     }
     for k in kernels.all() {
-        let mut f = Flattener {
-            n_params,
-            n_coords,
-            consts: &mut consts,
-            table_index: &table_index,
-            instrs: Vec::new(),
-            free: Vec::new(),
-            next: 0,
-            temp_regs: Vec::new(),
-            temp_uses: vec![0; k.lowered.temps.len()],
-        };
+        let mut f = new_flattener(k.lowered.temps.len());
         for e in k.lowered.temps.iter().chain(k.lowered.outputs.iter().map(|o| &o.value)) {
             count_temp_uses(e, &mut f.temp_uses);
         }
@@ -107,57 +129,17 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Tape {
         }
         for o in &k.lowered.outputs {
             let r = f.expr(&o.value);
-            f.instrs.push(Instr::Store { buf: o.buf, idx: o.idx, src: r.reg });
+            f.instrs.push(Instr::Store { buf: o.buf, idx: o.idx as u16, src: r.reg });
             f.release(r);
         }
         peak = peak.max(f.next);
-        raw_blocks.push(f.instrs);
+        blocks.push(Block { instrs: f.instrs });
     }
-    // Relocate: prologue values (tagged by CACHED) move behind the constants, temporaries
-    // (numbered from 0 in the raw blocks, tagged by TEMP) behind those.
-    let n_cached = kernels.prologue.len() as u32;
-    let first_cached = first_const + consts.values.len() as u32;
-    let first_temp = first_cached + n_cached;
-    let reloc = |r: Reg| {
-        if r & TEMP != 0 {
-            first_temp + (r & !TEMP)
-        } else if r & CACHED != 0 {
-            first_cached + (r & !CACHED)
-        } else {
-            r
-        }
-    };
-    let mut blocks = raw_blocks.into_iter().map(|instrs| Block {
-        instrs: instrs
-            .into_iter()
-            .map(|i| {
-                use Instr::*;
-                match i {
-                    Add(d, a, b) => Add(reloc(d), reloc(a), reloc(b)),
-                    Sub(d, a, b) => Sub(reloc(d), reloc(a), reloc(b)),
-                    Mul(d, a, b) => Mul(reloc(d), reloc(a), reloc(b)),
-                    Div(d, a, b) => Div(reloc(d), reloc(a), reloc(b)),
-                    Powf(d, a, b) => Powf(reloc(d), reloc(a), reloc(b)),
-                    Neg(d, a) => Neg(reloc(d), reloc(a)),
-                    Powi(d, a, k) => Powi(reloc(d), reloc(a), k),
-                    Sqrt(d, a) => Sqrt(reloc(d), reloc(a)),
-                    Sin(d, a) => Sin(reloc(d), reloc(a)),
-                    Cos(d, a) => Cos(reloc(d), reloc(a)),
-                    Tan(d, a) => Tan(reloc(d), reloc(a)),
-                    Exp(d, a) => Exp(reloc(d), reloc(a)),
-                    Ln(d, a) => Ln(reloc(d), reloc(a)),
-                    Abs(d, a) => Abs(reloc(d), reloc(a)),
-                    Sign(d, a) => Sign(reloc(d), reloc(a)),
-                    Tanh(d, a) => Tanh(reloc(d), reloc(a)),
-                    Atan(d, a) => Atan(reloc(d), reloc(a)),
-                    Relu(d, a) => Relu(reloc(d), reloc(a)),
-                    Heaviside(d, a) => Heaviside(reloc(d), reloc(a)),
-                    Table(d, a, t) => Table(reloc(d), reloc(a), t),
-                    Store { buf, idx, src } => Store { buf, idx, src: reloc(src) },
-                }
-            })
-            .collect(),
-    });
+    let n_regs = first_temp + u64::from(peak);
+    if n_regs > MAX_REGS as u64 {
+        return Err(too_big(format!("{n_regs} registers needed, at most {MAX_REGS}")));
+    }
+    let mut blocks = blocks.into_iter();
     let prologue = blocks.next().unwrap_or_default();
     let mass = blocks.next().unwrap_or_default();
     let forcing = blocks.next().unwrap_or_default();
@@ -170,41 +152,80 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Tape {
             TapeTable { linear: t.interp == Interp::Linear, xs: t.xs.clone(), ys: t.ys.clone() }
         })
         .collect();
-    Tape {
+    Ok(Tape {
+        format: TAPE_FORMAT,
         n_params,
         n_coords,
         consts: consts.values,
-        n_cached,
+        n_cached: n_cached as u32,
         prologue,
-        n_regs: first_temp + peak,
+        n_regs: n_regs as u32,
         tables,
         mass,
         forcing,
         linear,
         dparam,
-    }
+    })
 }
 
-/// Tag of a temporary register before relocation.
-const TEMP: Reg = 1 << 31;
-/// Tag of a prologue register before relocation.
-const CACHED: Reg = 1 << 30;
+/// Where the register groups start.
+#[derive(Clone, Copy)]
+struct Layout {
+    n_params: u32,
+    n_coords: u32,
+    first_cached: u32,
+    first_temp: u32,
+}
 
+/// The distinct constants by bits, in order of first use, and each one's index.
 struct Consts {
-    first: Reg,
     values: Vec<f64>,
-    index: HashMap<u64, Reg>,
+    index: HashMap<u64, usize>,
+    /// An integer power the tape's `i16` exponent cannot hold.
+    bad_powi: Option<i32>,
 }
 
 impl Consts {
-    fn reg(&mut self, v: f64) -> Reg {
-        let first = self.first;
-        let values = &mut self.values;
-        *self.index.entry(v.to_bits()).or_insert_with(|| {
-            values.push(v);
-            first + values.len() as u32 - 1
-        })
+    /// Adds the numbers of `e` in the order the flattener reads them (operands left to right).
+    fn collect(&mut self, e: &LExpr) {
+        match e {
+            LExpr::Num(v) => {
+                let values = &mut self.values;
+                self.index.entry(v.to_bits()).or_insert_with(|| {
+                    values.push(*v);
+                    values.len() - 1
+                });
+            }
+            LExpr::Input(_) | LExpr::Temp(_) | LExpr::Cached(_) => {}
+            LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+                self.collect(a);
+                self.collect(b);
+            }
+            LExpr::Powi(a, k) => {
+                if i16::try_from(*k).is_err() {
+                    self.bad_powi = Some(*k);
+                }
+                self.collect(a)
+            }
+            LExpr::Neg(a) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => self.collect(a),
+        }
     }
+}
+
+/// A binary operation of [`LExpr`].
+#[derive(Clone, Copy)]
+enum Bin {
+    Add,
+    Sub,
+    Mul,
+    Div,
+    Powf,
+}
+
+/// Register `r` as a [`Reg`]; one past the last (`u16::MAX`) if it does not fit, which
+/// `compile` then refuses by the register count.
+fn reg(r: u32) -> Reg {
+    Reg::try_from(r).unwrap_or(Reg::MAX)
 }
 
 /// A value's register, and whether it is a scratch register to free after its one read.
@@ -217,12 +238,12 @@ struct Val {
 }
 
 struct Flattener<'a> {
-    n_params: u32,
-    n_coords: u32,
-    consts: &'a mut Consts,
-    table_index: &'a HashMap<TableId, u32>,
+    layout: Layout,
+    consts: &'a Consts,
+    first_const: u32,
+    table_index: &'a HashMap<TableId, u16>,
     instrs: Vec<Instr>,
-    /// Free scratch registers (raw numbering), reused last-freed first.
+    /// Free scratch registers, reused last-freed first.
     free: Vec<Reg>,
     /// Scratch registers ever allocated.
     next: u32,
@@ -249,7 +270,8 @@ impl Flattener<'_> {
     fn alloc(&mut self) -> Reg {
         self.free.pop().unwrap_or_else(|| {
             self.next += 1;
-            TEMP | (self.next - 1)
+            // Past the last register: `compile` refuses the tape by its register count.
+            reg(self.layout.first_temp + self.next - 1)
         })
     }
 
@@ -266,11 +288,24 @@ impl Flattener<'_> {
     }
 
     fn input(&self, s: Slot) -> Reg {
-        match s {
-            Slot::Param(i) => i as Reg,
-            Slot::Q(i) => self.n_params + i as Reg,
-            Slot::Qd(i) => self.n_params + self.n_coords + i as Reg,
-            Slot::Time => self.n_params + 2 * self.n_coords,
+        let Layout { n_params, n_coords, .. } = self.layout;
+        reg(match s {
+            Slot::Param(i) => i as u32,
+            Slot::Q(i) => n_params + i as u32,
+            Slot::Qd(i) => n_params + n_coords + i as u32,
+            Slot::Time => n_params + 2 * n_coords,
+        })
+    }
+
+    /// The operands `(x, y)` of the last instruction if it is the product `v = x·y`, read once
+    /// (a value inlined into its one user), so that the user can do the multiplication itself.
+    fn product(&self, v: Val) -> Option<(Reg, Reg)> {
+        if !v.scratch || v.temp.is_some() {
+            return None;
+        }
+        match self.instrs.last() {
+            Some(&Instr::Mul(d, x, y)) if d == v.reg => Some((x, y)),
+            _ => None,
         }
     }
 
@@ -282,13 +317,56 @@ impl Flattener<'_> {
         Val { reg: d, scratch: true, temp: None }
     }
 
-    fn binary(&mut self, a: &LExpr, b: &LExpr, op: impl Fn(Reg, Reg, Reg) -> Instr) -> Val {
+    /// `−a`, as `NegMul` if `a` is a product computed just before.
+    fn neg(&mut self, a: &LExpr) -> Val {
+        let a = self.expr(a);
+        self.release(a);
+        let fused = self.product(a);
+        let d = self.alloc();
+        match fused {
+            Some((x, y)) => {
+                self.instrs.pop();
+                self.instrs.push(Instr::NegMul(d, x, y));
+            }
+            None => self.instrs.push(Instr::Neg(d, a.reg)),
+        }
+        Val { reg: d, scratch: true, temp: None }
+    }
+
+    /// `a op b`. A product operand computed by the last instruction is fused into this one:
+    /// `(x·y)·c`, `x·y + c`, `x·y − c`, `c − x·y` with the same two roundings (+ and · commute
+    /// exactly in IEEE arithmetic, so `c·(x·y) = (x·y)·c` and `c + x·y = x·y + c` bit for bit).
+    fn binary(&mut self, a: &LExpr, b: &LExpr, op: Bin) -> Val {
         let a = self.expr(a);
         let b = self.expr(b);
         self.release(a);
         self.release(b);
+        // b's product is the last instruction if b has code; else a's may be.
+        let (fb, fa) = (self.product(b), self.product(a));
         let d = self.alloc();
-        self.instrs.push(op(d, a.reg, b.reg));
+        let fused = match (op, fb, fa) {
+            (Bin::Mul, Some((x, y)), _) => Some(Instr::Mul3(d, x, y, a.reg)),
+            (Bin::Mul, None, Some((x, y))) => Some(Instr::Mul3(d, x, y, b.reg)),
+            (Bin::Add, Some((x, y)), _) => Some(Instr::MulAdd(d, x, y, a.reg)),
+            (Bin::Add, None, Some((x, y))) => Some(Instr::MulAdd(d, x, y, b.reg)),
+            (Bin::Sub, Some((x, y)), _) => Some(Instr::SubMul(d, x, y, a.reg)),
+            (Bin::Sub, None, Some((x, y))) => Some(Instr::MulSub(d, x, y, b.reg)),
+            _ => None,
+        };
+        let ins = match fused {
+            Some(ins) => {
+                self.instrs.pop();
+                ins
+            }
+            None => match op {
+                Bin::Add => Instr::Add(d, a.reg, b.reg),
+                Bin::Sub => Instr::Sub(d, a.reg, b.reg),
+                Bin::Mul => Instr::Mul(d, a.reg, b.reg),
+                Bin::Div => Instr::Div(d, a.reg, b.reg),
+                Bin::Powf => Instr::Powf(d, a.reg, b.reg),
+            },
+        };
+        self.instrs.push(ins);
         Val { reg: d, scratch: true, temp: None }
     }
 
@@ -297,20 +375,23 @@ impl Flattener<'_> {
     fn expr(&mut self, e: &LExpr) -> Val {
         match e {
             LExpr::Input(s) => Val { reg: self.input(*s), scratch: false, temp: None },
-            LExpr::Num(v) => Val { reg: self.consts.reg(*v), scratch: false, temp: None },
-            LExpr::Cached(k) => Val { reg: CACHED | *k as Reg, scratch: false, temp: None },
+            LExpr::Num(v) => {
+                Val { reg: reg(self.first_const + self.consts.index[&v.to_bits()] as u32), scratch: false, temp: None }
+            }
+            LExpr::Cached(k) => Val { reg: reg(self.layout.first_cached + *k as u32), scratch: false, temp: None },
             LExpr::Temp(k) => {
                 let v = self.temp_regs[*k];
                 Val { temp: Some(*k), ..v }
             }
-            LExpr::Add(a, b) => self.binary(a, b, Instr::Add),
-            LExpr::Sub(a, b) => self.binary(a, b, Instr::Sub),
-            LExpr::Mul(a, b) => self.binary(a, b, Instr::Mul),
-            LExpr::Div(a, b) => self.binary(a, b, Instr::Div),
-            LExpr::Powf(a, b) => self.binary(a, b, Instr::Powf),
-            LExpr::Neg(a) => self.unary(a, Instr::Neg),
+            LExpr::Add(a, b) => self.binary(a, b, Bin::Add),
+            LExpr::Sub(a, b) => self.binary(a, b, Bin::Sub),
+            LExpr::Mul(a, b) => self.binary(a, b, Bin::Mul),
+            LExpr::Div(a, b) => self.binary(a, b, Bin::Div),
+            LExpr::Powf(a, b) => self.binary(a, b, Bin::Powf),
+            LExpr::Neg(a) => self.neg(a),
             LExpr::Powi(a, k) => {
-                let k = *k;
+                // Out of range refused by `compile` before flattening (`Consts::bad_powi`).
+                let k = i16::try_from(*k).unwrap_or(0);
                 self.unary(a, move |d, a| Instr::Powi(d, a, k))
             }
             LExpr::Sqrt(a) => self.unary(a, Instr::Sqrt),

@@ -16,6 +16,12 @@
 //! block, every write is a temporary, the prologue stores every prologue value, and every
 //! store is inside its output buffer — so a checked tape (also one read back from JSON)
 //! evaluates without panicking.
+//!
+//! Speed: registers are `u16` and the register file is an array of [`MAX_REGS`] values, so
+//! every register index is in bounds by its type and the interpreter checks none; an
+//! instruction is 10 bytes; fused instructions (`(a·b)·c`, `a·b ± c`, `c − a·b`, `−(a·b)`)
+//! perform the same roundings as the separate ones, in the same order, so the tape still does
+//! exactly the generated code's operations with fewer dispatches.
 
 use std::sync::Mutex;
 
@@ -24,8 +30,18 @@ use serde::{Deserialize, Serialize};
 use crate::elementary;
 use crate::model::{Linear, MassStructure, Model, SecondOrder};
 
-/// A register index.
-pub type Reg = u32;
+/// A register index: every value of the type indexes the register file ([`MAX_REGS`]).
+pub type Reg = u16;
+
+/// Length of a register file: one entry per [`Reg`] value.
+pub const MAX_REGS: usize = 1 << 16;
+
+/// A register file ([`Tape::scratch`]).
+pub type Registers = Box<[f64; MAX_REGS]>;
+
+/// The version of the instruction set and of the JSON layout; [`Tape::check`] refuses others.
+/// 2: `u16` registers, fused multiplications.
+pub const TAPE_FORMAT: u32 = 2;
 
 /// One instruction. `dst` is always the first field.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -35,9 +51,19 @@ pub enum Instr {
     Sub(Reg, Reg, Reg),
     Mul(Reg, Reg, Reg),
     Div(Reg, Reg, Reg),
+    /// `dst = (a·b)·c`.
+    Mul3(Reg, Reg, Reg, Reg),
+    /// `dst = a·b + c`.
+    MulAdd(Reg, Reg, Reg, Reg),
+    /// `dst = a·b − c`.
+    MulSub(Reg, Reg, Reg, Reg),
+    /// `dst = c − a·b`.
+    SubMul(Reg, Reg, Reg, Reg),
+    /// `dst = −(a·b)`.
+    NegMul(Reg, Reg, Reg),
     Neg(Reg, Reg),
     /// `dst = a.powi(k)`.
-    Powi(Reg, Reg, i32),
+    Powi(Reg, Reg, i16),
     /// `dst = a.powf(b)`.
     Powf(Reg, Reg, Reg),
     Sqrt(Reg, Reg),
@@ -56,11 +82,11 @@ pub enum Instr {
     /// [`elementary::heaviside`].
     Heaviside(Reg, Reg),
     /// `dst = tables[t](a)`.
-    Table(Reg, Reg, u32),
+    Table(Reg, Reg, u16),
     /// `bufs[buf][idx] = src`: writes one output entry (in the prologue: prologue value `idx`).
     Store {
         buf: u8,
-        idx: u32,
+        idx: u16,
         src: Reg,
     },
 }
@@ -70,7 +96,8 @@ impl Instr {
     fn dst(&self) -> Option<Reg> {
         use Instr::*;
         match *self {
-            Add(d, ..) | Sub(d, ..) | Mul(d, ..) | Div(d, ..) | Powf(d, ..) => Some(d),
+            Add(d, ..) | Sub(d, ..) | Mul(d, ..) | Div(d, ..) | Powf(d, ..) | NegMul(d, ..) => Some(d),
+            Mul3(d, ..) | MulAdd(d, ..) | MulSub(d, ..) | SubMul(d, ..) => Some(d),
             Neg(d, _)
             | Powi(d, _, _)
             | Sqrt(d, _)
@@ -89,11 +116,16 @@ impl Instr {
             Store { .. } => None,
         }
     }
-    /// The registers read (at most two).
-    fn reads(&self) -> [Option<Reg>; 2] {
+    /// The registers read (at most three).
+    fn reads(&self) -> [Option<Reg>; 3] {
         use Instr::*;
         match *self {
-            Add(_, a, b) | Sub(_, a, b) | Mul(_, a, b) | Div(_, a, b) | Powf(_, a, b) => [Some(a), Some(b)],
+            Mul3(_, a, b, c) | MulAdd(_, a, b, c) | MulSub(_, a, b, c) | SubMul(_, a, b, c) => {
+                [Some(a), Some(b), Some(c)]
+            }
+            Add(_, a, b) | Sub(_, a, b) | Mul(_, a, b) | Div(_, a, b) | Powf(_, a, b) | NegMul(_, a, b) => {
+                [Some(a), Some(b), None]
+            }
             Neg(_, a)
             | Powi(_, a, _)
             | Sqrt(_, a)
@@ -108,8 +140,8 @@ impl Instr {
             | Atan(_, a)
             | Relu(_, a)
             | Heaviside(_, a)
-            | Table(_, a, _) => [Some(a), None],
-            Store { src, .. } => [Some(src), None],
+            | Table(_, a, _) => [Some(a), None, None],
+            Store { src, .. } => [Some(src), None, None],
         }
     }
 }
@@ -137,6 +169,9 @@ enum Reads {
 /// A compiled model: instruction blocks over one register file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Tape {
+    /// [`TAPE_FORMAT`] of the writer (absent in JSON before format 2: refused by the check).
+    #[serde(default)]
+    pub format: u32,
     pub n_params: u32,
     pub n_coords: u32,
     /// Values of the constant registers, in order, starting at [`Tape::const_reg`]`(0)`.
@@ -180,14 +215,19 @@ macro_rules! eval_instr {
     ($ins:expr, $regs:ident, $tables:ident, $store:pat => $store_body:expr) => {{
         #[allow(unused_imports)]
         use Instr::*;
-        let r = |i: Reg| i as usize;
+        let r = |i: Reg| usize::from(i);
         match $ins {
             Add(d, a, b) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)],
             Sub(d, a, b) => $regs[r(d)] = $regs[r(a)] - $regs[r(b)],
             Mul(d, a, b) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)],
             Div(d, a, b) => $regs[r(d)] = $regs[r(a)] / $regs[r(b)],
+            Mul3(d, a, b, c) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] * $regs[r(c)],
+            MulAdd(d, a, b, c) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] + $regs[r(c)],
+            MulSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] - $regs[r(c)],
+            SubMul(d, a, b, c) => $regs[r(d)] = $regs[r(c)] - $regs[r(a)] * $regs[r(b)],
+            NegMul(d, a, b) => $regs[r(d)] = -($regs[r(a)] * $regs[r(b)]),
             Neg(d, a) => $regs[r(d)] = -$regs[r(a)],
-            Powi(d, a, k) => $regs[r(d)] = $regs[r(a)].powi(k),
+            Powi(d, a, k) => $regs[r(d)] = $regs[r(a)].powi(i32::from(k)),
             Powf(d, a, b) => $regs[r(d)] = $regs[r(a)].powf($regs[r(b)]),
             Sqrt(d, a) => $regs[r(d)] = $regs[r(a)].sqrt(),
             Sin(d, a) => $regs[r(d)] = $regs[r(a)].sin(),
@@ -201,34 +241,36 @@ macro_rules! eval_instr {
             Atan(d, a) => $regs[r(d)] = $regs[r(a)].atan(),
             Relu(d, a) => $regs[r(d)] = elementary::relu($regs[r(a)]),
             Heaviside(d, a) => $regs[r(d)] = elementary::heaviside($regs[r(a)]),
-            Table(d, a, t) => $regs[r(d)] = $tables[t as usize].eval($regs[r(a)]),
+            Table(d, a, t) => $regs[r(d)] = $tables[usize::from(t)].eval($regs[r(a)]),
             $store => $store_body,
         }
     }};
 }
 
 impl Tape {
-    pub fn param_reg(&self, i: usize) -> Reg {
-        i as Reg
+    // The layout as register numbers in `u64`, so that no sizes read from JSON overflow;
+    // [`Tape::check`] holds them below [`MAX_REGS`].
+    pub fn param_reg(&self, i: usize) -> u64 {
+        i as u64
     }
-    pub fn q_reg(&self, i: usize) -> Reg {
-        self.n_params + i as Reg
+    pub fn q_reg(&self, i: usize) -> u64 {
+        u64::from(self.n_params) + i as u64
     }
-    pub fn qd_reg(&self, i: usize) -> Reg {
-        self.n_params + self.n_coords + i as Reg
+    pub fn qd_reg(&self, i: usize) -> u64 {
+        u64::from(self.n_params) + u64::from(self.n_coords) + i as u64
     }
-    pub fn time_reg(&self) -> Reg {
-        self.n_params + 2 * self.n_coords
+    pub fn time_reg(&self) -> u64 {
+        u64::from(self.n_params) + 2 * u64::from(self.n_coords)
     }
-    pub fn const_reg(&self, k: usize) -> Reg {
-        self.time_reg() + 1 + k as Reg
+    pub fn const_reg(&self, k: usize) -> u64 {
+        self.time_reg() + 1 + k as u64
     }
     /// Register of prologue value k.
-    pub fn cached_reg(&self, k: usize) -> Reg {
-        self.const_reg(self.consts.len()) + k as Reg
+    pub fn cached_reg(&self, k: usize) -> u64 {
+        self.const_reg(self.consts.len()) + k as u64
     }
     /// The first temporary register.
-    pub fn first_temp(&self) -> Reg {
+    pub fn first_temp(&self) -> u64 {
         self.cached_reg(self.n_cached as usize)
     }
     /// Number of instructions over all blocks.
@@ -254,10 +296,16 @@ impl Tape {
     /// or read a register no instruction of the block has written.
     pub fn check(&self) -> Result<(), TapeError> {
         let err = |s: String| Err(TapeError(s));
+        if self.format != TAPE_FORMAT {
+            return err(format!("tape format {}, this rail reads format {TAPE_FORMAT}", self.format));
+        }
+        if self.n_regs as usize > MAX_REGS {
+            return err(format!("{} registers, at most {MAX_REGS}", self.n_regs));
+        }
         if self.dparam.len() != self.n_params as usize {
             return err(format!("{} parameter-derivative blocks for {} parameters", self.dparam.len(), self.n_params));
         }
-        if self.first_temp() > self.n_regs {
+        if self.first_temp() > u64::from(self.n_regs) {
             return err(format!("{} registers, but inputs and constants need {}", self.n_regs, self.first_temp()));
         }
         for (k, t) in self.tables.iter().enumerate() {
@@ -275,13 +323,14 @@ impl Tape {
                 Reads::Prologue => (1, self.n_cached as usize),
             };
             let input_end = match reads {
-                Reads::ParamsOnly | Reads::Prologue => self.n_params,
+                Reads::ParamsOnly | Reads::Prologue => u64::from(self.n_params),
                 _ => self.time_reg() + 1,
             };
             let first_cached = self.cached_reg(0);
             let mut written = vec![false; self.n_regs as usize];
             for (k, ins) in block.instrs.iter().enumerate() {
                 for r in ins.reads().into_iter().flatten() {
+                    let r = u64::from(r);
                     let ok = if r < self.time_reg() + 1 {
                         r < input_end && !(reads == Reads::NoVelocity && r >= self.qd_reg(0) && r < self.time_reg())
                     } else if r < first_cached {
@@ -293,29 +342,29 @@ impl Tape {
                             Reads::ParamsOnly => false,
                         }
                     } else {
-                        r < self.n_regs && written[r as usize]
+                        r < u64::from(self.n_regs) && written[r as usize]
                     };
                     if !ok {
                         return err(format!("{name} block, instruction {k}: reads register {r} it may not read"));
                     }
                 }
                 if let Some(d) = ins.dst() {
-                    if d < self.first_temp() || d >= self.n_regs {
+                    if u64::from(d) < self.first_temp() || d as u32 >= self.n_regs {
                         return err(format!("{name} block, instruction {k}: writes register {d}, not a temporary"));
                     }
                     written[d as usize] = true;
                 }
                 if let Instr::Table(_, _, t) = *ins
-                    && t as usize >= self.tables.len()
+                    && usize::from(t) >= self.tables.len()
                 {
                     return err(format!("{name} block, instruction {k}: no table {t}"));
                 }
                 if let Instr::Store { buf, idx, .. } = *ins {
-                    if buf as usize >= n_bufs || idx as usize >= buf_len {
+                    if buf as usize >= n_bufs || usize::from(idx) >= buf_len {
                         return err(format!("{name} block, instruction {k}: stores outside the output ({buf}, {idx})"));
                     }
                     if reads == Reads::Prologue {
-                        written[(first_cached + idx) as usize] = true;
+                        written[(first_cached + u64::from(idx)) as usize] = true;
                     }
                 }
             }
@@ -333,21 +382,28 @@ impl Tape {
     /// entries (i, i).
     pub fn mass_structure(&self) -> MassStructure {
         let state = self.q_reg(0)..=self.time_reg();
-        let constant = self.mass.instrs.iter().all(|i| i.reads().into_iter().flatten().all(|r| !state.contains(&r)));
-        let n1 = self.n_coords + 1;
-        let diagonal = self.mass.instrs.iter().all(|i| !matches!(*i, Instr::Store { idx, .. } if idx % n1 != 0));
+        let constant =
+            self.mass.instrs.iter().all(|i| i.reads().into_iter().flatten().all(|r| !state.contains(&u64::from(r))));
+        let n1 = u64::from(self.n_coords) + 1;
+        let diagonal =
+            self.mass.instrs.iter().all(|i| !matches!(*i, Instr::Store { idx, .. } if u64::from(idx) % n1 != 0));
         MassStructure::new(constant, diagonal)
     }
 
-    /// A register file for this tape, with the constants in place.
-    pub fn scratch(&self) -> Vec<f64> {
-        let mut regs = vec![0.0; self.n_regs as usize];
+    /// A register file for this tape, with the constants in place (for a checked tape; one
+    /// whose constants would not fit gets none).
+    pub fn scratch(&self) -> Registers {
+        let mut regs: Registers = vec![0.0; MAX_REGS].into_boxed_slice().try_into().unwrap_or_else(|_| {
+            unreachable!("a boxed slice of MAX_REGS values converts to the array of MAX_REGS values")
+        });
         let c0 = self.const_reg(0) as usize;
-        regs[c0..c0 + self.consts.len()].copy_from_slice(&self.consts);
+        if let Some(dst) = regs.get_mut(c0..c0 + self.consts.len()) {
+            dst.copy_from_slice(&self.consts);
+        }
         regs
     }
 
-    fn load(&self, regs: &mut [f64], params: &[f64], q: &[f64], qd: Option<&[f64]>, t: f64) {
+    fn load(&self, regs: &mut [f64; MAX_REGS], params: &[f64], q: &[f64], qd: Option<&[f64]>, t: f64) {
         let np = self.n_params as usize;
         let n = self.n_coords as usize;
         regs[..np].copy_from_slice(params);
@@ -359,7 +415,7 @@ impl Tape {
     }
 
     /// Runs one block. The interpreter loop: one `match` per instruction, no allocation.
-    fn run(&self, block: &Block, regs: &mut [f64], bufs: &mut [&mut [f64]]) {
+    fn run(&self, block: &Block, regs: &mut [f64; MAX_REGS], bufs: &mut [&mut [f64]]) {
         for b in bufs.iter_mut() {
             b.fill(0.0);
         }
@@ -367,36 +423,44 @@ impl Tape {
         for ins in &block.instrs {
             // One `match` with every instruction (the hot loop): the arithmetic arms from
             // `eval_instr!`, the store into the output buffers.
-            eval_instr!(*ins, regs, tables, Instr::Store { buf, idx, src } => bufs[buf as usize][idx as usize] = regs[src as usize]);
+            eval_instr!(*ins, regs, tables, Instr::Store { buf, idx, src } => bufs[buf as usize][usize::from(idx)] = regs[usize::from(src)]);
         }
     }
 
     /// Loads the parameters and runs the prologue, which fills the prologue registers that the
     /// mass and forcing blocks read. Needed once per register file and parameter change.
-    pub fn run_prologue(&self, regs: &mut [f64], params: &[f64]) {
+    pub fn run_prologue(&self, regs: &mut [f64; MAX_REGS], params: &[f64]) {
         let np = self.n_params as usize;
         regs[..np].copy_from_slice(params);
         let c0 = self.cached_reg(0) as usize;
         let tables = &self.tables;
         for ins in &self.prologue.instrs {
             // The prologue's stores go to the cached registers, not to an output buffer.
-            eval_instr!(*ins, regs, tables, Instr::Store { idx, src, .. } => regs[c0 + idx as usize] = regs[src as usize]);
+            eval_instr!(*ins, regs, tables, Instr::Store { idx, src, .. } => regs[c0 + usize::from(idx)] = regs[usize::from(src)]);
         }
     }
 
     /// M(q, t) into `m` (n × n row-major). `regs` from [`Tape::scratch`], prepared by
     /// [`Tape::run_prologue`] for the same `params`.
-    pub fn mass_into(&self, regs: &mut [f64], params: &[f64], t: f64, q: &[f64], m: &mut [f64]) {
+    pub fn mass_into(&self, regs: &mut [f64; MAX_REGS], params: &[f64], t: f64, q: &[f64], m: &mut [f64]) {
         self.load(regs, params, q, None, t);
         self.run(&self.mass, regs, &mut [m]);
     }
     /// h(q, q̇, t) into `h`; `regs` as for [`Tape::mass_into`].
-    pub fn forcing_into(&self, regs: &mut [f64], params: &[f64], t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
+    pub fn forcing_into(
+        &self,
+        regs: &mut [f64; MAX_REGS],
+        params: &[f64],
+        t: f64,
+        q: &[f64],
+        qd: &[f64],
+        h: &mut [f64],
+    ) {
         self.load(regs, params, q, Some(qd), t);
         self.run(&self.forcing, regs, &mut [h]);
     }
     /// M, B, C about the undisturbed motion.
-    pub fn linear_into(&self, regs: &mut [f64], params: &[f64], m: &mut [f64], b: &mut [f64], c: &mut [f64]) {
+    pub fn linear_into(&self, regs: &mut [f64; MAX_REGS], params: &[f64], m: &mut [f64], b: &mut [f64], c: &mut [f64]) {
         let np = self.n_params as usize;
         regs[..np].copy_from_slice(params);
         self.run(&self.linear, regs, &mut [m, b, c]);
@@ -404,7 +468,7 @@ impl Tape {
     /// ∂M/∂p, ∂B/∂p, ∂C/∂p.
     pub fn linear_param_derivative_into(
         &self,
-        regs: &mut [f64],
+        regs: &mut [f64; MAX_REGS],
         params: &[f64],
         p: usize,
         dm: &mut [f64],
@@ -475,7 +539,7 @@ pub struct TapeModel {
     tape: Tape,
     params: Vec<f64>,
     /// The register file, its prologue values for `params` (kept so by every change).
-    regs: Mutex<Vec<f64>>,
+    regs: Mutex<Registers>,
     mass_structure: MassStructure,
 }
 
@@ -525,7 +589,7 @@ impl TapeModel {
     pub fn params(&self) -> &[f64] {
         &self.params
     }
-    fn regs(&self) -> std::sync::MutexGuard<'_, Vec<f64>> {
+    fn regs(&self) -> std::sync::MutexGuard<'_, Registers> {
         // A panic while the lock was held cannot leave the registers inconsistent: every
         // evaluation reloads its inputs.
         self.regs.lock().unwrap_or_else(|poisoned| poisoned.into_inner())
@@ -602,6 +666,7 @@ mod tests {
         // regs: 0 k, 1 c, 2 q, 3 qd, 4 t, 5 const 1.0, temps from 6.
         use Instr::*;
         Tape {
+            format: TAPE_FORMAT,
             n_params: 2,
             n_coords: 1,
             consts: vec![1.0],
@@ -717,6 +782,53 @@ mod tests {
         t.prologue.instrs.insert(0, Instr::Neg(8, 2));
         assert!(t.check().is_err());
         assert!(with_prologue().check().is_ok());
+    }
+
+    /// The fused instructions against the separate operations they stand for, bitwise (the
+    /// same roundings in the same order), on values whose products round: registers 0 k, 1 c,
+    /// 2 q, 3 q̇, 4 t, 5 the constant 1, temporaries from 6.
+    #[test]
+    fn fused_instructions_round_like_the_separate_operations() {
+        use Instr::*;
+        let fused = |ins: Instr| Tape {
+            n_regs: 8,
+            forcing: Block { instrs: vec![ins, Store { buf: 0, idx: 0, src: 6 }] },
+            ..oscillator()
+        };
+        let (k, c, q, qd) = (0.1, 0.7, 1.0 / 3.0, -2.0 / 7.0);
+        let cases: [(Instr, f64); 5] = [
+            (Mul3(6, 0, 1, 2), k * c * q),
+            (MulAdd(6, 0, 1, 3), k * c + qd),
+            (MulSub(6, 0, 1, 3), k * c - qd),
+            (SubMul(6, 0, 1, 3), qd - k * c),
+            (NegMul(6, 0, 2), -(k * q)),
+        ];
+        for (ins, want) in cases {
+            let mut info = info();
+            info.params[0].default = k;
+            info.params[1].default = c;
+            let model = TapeModel::new(info, fused(ins)).unwrap();
+            let mut h = [0.0];
+            model.forcing_into(0.0, &[q], &[qd], &mut h);
+            assert_eq!(h[0].to_bits(), want.to_bits(), "{ins:?}");
+        }
+        // The third operand is checked like the others: register 7 is not written.
+        assert!(fused(MulAdd(6, 0, 1, 7)).check().unwrap_err().0.contains("forcing block, instruction 0"));
+    }
+
+    #[test]
+    fn check_rejects_other_formats_and_oversized_register_files() {
+        let mut t = oscillator();
+        t.format = 1;
+        assert!(t.check().unwrap_err().0.contains("tape format 1"));
+        let mut t = oscillator();
+        t.n_regs = MAX_REGS as u32 + 1;
+        assert!(t.check().is_err());
+        // A tape written before format 2 has no `format` field: read as 0 and refused.
+        let mut json: serde_json::Value = serde_json::to_value(oscillator()).unwrap();
+        json.as_object_mut().unwrap().remove("format");
+        let old: Tape = serde_json::from_value(json).unwrap();
+        assert!(old.check().unwrap_err().0.contains("tape format 0"));
     }
 
     #[test]
