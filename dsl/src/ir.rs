@@ -218,6 +218,12 @@ pub struct Param {
     pub doc: Option<String>,
     /// True for the one parameter declared with `speed`: the forward speed.
     pub is_speed: bool,
+    /// The default as written, over earlier parameters (`let`s substituted), when it uses any
+    /// (`param b = 2*a`): a caller that changes `a` re-evaluates `b` from it
+    /// ([`Model::param_values_from`]). `None` when the default is made of numbers and constants
+    /// only; `value` is always the default evaluated at the defaults.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub default: Option<Expr>,
 }
 
 /// A position coordinate: one unknown of the equations of motion.
@@ -499,6 +505,23 @@ impl Model {
     /// Default parameter values, SI, in declaration order.
     pub fn param_values(&self) -> Vec<f64> {
         self.params.iter().map(|p| p.value).collect()
+    }
+    /// Parameter values (SI, declaration order) with `given[i]` for every parameter that has
+    /// one and, for the others, the default re-evaluated in declaration order from the values
+    /// above it: `param b = 2*a` follows a given `a` unless `b` is given itself. With nothing
+    /// given this is [`Model::param_values`].
+    ///
+    /// # Panics
+    /// If `given.len()` differs from `self.params.len()` (a caller's bug).
+    pub fn param_values_from(&self, given: &[Option<f64>]) -> Vec<f64> {
+        assert_eq!(given.len(), self.params.len(), "one entry per parameter");
+        let mut values = Vec::with_capacity(self.params.len());
+        for (p, g) in self.params.iter().zip(given) {
+            // A default uses only parameters declared above it, all already in `values`.
+            let v = g.unwrap_or_else(|| p.default.as_ref().map_or(p.value, |e| e.eval_params(&values)));
+            values.push(v);
+        }
+        values
     }
     /// The forward cyclic coordinate, if any.
     pub fn forward(&self) -> Option<CyclicId> {

@@ -512,6 +512,8 @@ impl Validator<'_, '_> {
             bounds: ir_bounds,
             doc: p.doc.clone(),
             is_speed: p.is_speed,
+            // Kept so that a `--set` of an earlier parameter re-evaluates this default.
+            default: contains_params(&value_expr).then_some(value_expr),
         });
         self.param_used.push(false);
         self.param_spans.push(p.span);
@@ -1575,5 +1577,40 @@ mod tests {
         assert_eq!(edit_distance("", "abc"), 3);
         assert_eq!(closest("gama", ["m", "gamma", "J"]), Some("gamma"));
         assert_eq!(closest("zzz", ["m", "gamma"]), None);
+    }
+
+    /// A default over earlier parameters keeps its expression (the `let` substituted), so that
+    /// a caller can re-evaluate it; a default of numbers and constants keeps `None`.
+    #[test]
+    fn a_derived_default_keeps_its_expression_and_follows_given_values() {
+        let src = "model derived {
+  param a = 2 m
+  let twice = 2 * a
+  param b = twice + 1 m
+  param c = 3 mm * pi
+  coord y : m
+  body x { mass 1 kg  inertia (Jx = 1 kg*m^2, Jy = 1 kg*m^2, Jz = 1 kg*m^2)  position (a + b + c, y, 0) }
+}
+";
+        let model = crate::load_source("derived.rail", src).unwrap_or_else(|r| panic!("{}", r.render())).model;
+        let [a, b, c] = [&model.params[0], &model.params[1], &model.params[2]];
+        assert_eq!((a.name.as_str(), b.name.as_str(), c.name.as_str()), ("a", "b", "c"));
+        assert_eq!(a.default, None, "a plain number");
+        assert_eq!(c.default, None, "numbers and pi only: no parameter to follow");
+        // b = 2 a + 1 m, the let `twice` substituted.
+        let want = Expr::Add(
+            Box::new(Expr::Mul(Box::new(Expr::Num(2.0)), Box::new(Expr::Param(ir::ParamId(0))))),
+            Box::new(Expr::Num(1.0)),
+        );
+        assert_eq!(b.default.as_ref(), Some(&want));
+        // At the defaults b = 2·2 + 1 = 5 m (small integers: exact in f64); c = 3 mm · π
+        // whatever a is (to round-off of the unit factor, 1e-18 m ≈ 1e-16 relative).
+        assert_eq!(b.value, 5.0);
+        let c_si = c.value;
+        assert!((c_si - 3e-3 * std::f64::consts::PI).abs() < 1e-18, "{c_si}");
+        assert_eq!(model.param_values_from(&[None, None, None]), model.param_values());
+        assert_eq!(model.param_values_from(&[Some(5.0), None, None]), vec![5.0, 11.0, c_si]);
+        // A given b wins over its default.
+        assert_eq!(model.param_values_from(&[Some(5.0), Some(4.0), None]), vec![5.0, 4.0, c_si]);
     }
 }
