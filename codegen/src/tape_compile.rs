@@ -7,7 +7,8 @@
 //! places, temporaries allocated from a free list (a register is freed after its last read),
 //! so the register file stays about as small as the widest point of any kernel. A product read
 //! once by the operation right after it is fused into that operation (`Mul3`, `MulAdd`,
-//! `MulSub`, `SubMul`, `NegMul`): the same roundings in the same order, one dispatch fewer.
+//! `MulSub`, `SubMul`, `NegMul`), likewise a sum continued by a sum (`AddAdd` … `SubSub`):
+//! the same roundings in the same order, one dispatch fewer.
 //!
 //! The parameter prologue ([`KernelSet::prologue`]) becomes the tape's prologue block: entry k
 //! is flattened and stored into prologue register k, which the mass and forcing blocks read.
@@ -309,6 +310,19 @@ impl Flattener<'_> {
         }
     }
 
+    /// The operands of the last instruction if it is the sum or difference `v = x ± y`, read
+    /// once, and whether it is a sum.
+    fn sum(&self, v: Val) -> Option<(bool, Reg, Reg)> {
+        if !v.scratch || v.temp.is_some() {
+            return None;
+        }
+        match self.instrs.last() {
+            Some(&Instr::Add(d, x, y)) if d == v.reg => Some((true, x, y)),
+            Some(&Instr::Sub(d, x, y)) if d == v.reg => Some((false, x, y)),
+            _ => None,
+        }
+    }
+
     fn unary(&mut self, a: &LExpr, op: impl Fn(Reg, Reg) -> Instr) -> Val {
         let a = self.expr(a);
         self.release(a);
@@ -343,7 +357,15 @@ impl Flattener<'_> {
         self.release(b);
         // b's product is the last instruction if b has code; else a's may be.
         let (fb, fa) = (self.product(b), self.product(a));
+        // A sum continued: (x ± y) ± b, and b + (x ± y) = (x ± y) + b.
+        let (sa, sb) = (self.sum(a), self.sum(b));
         let d = self.alloc();
+        let sum3 = |first_add: bool, x: Reg, y: Reg, add: bool, c: Reg| match (first_add, add) {
+            (true, true) => Instr::AddAdd(d, x, y, c),
+            (true, false) => Instr::AddSub(d, x, y, c),
+            (false, true) => Instr::SubAdd(d, x, y, c),
+            (false, false) => Instr::SubSub(d, x, y, c),
+        };
         let fused = match (op, fb, fa) {
             (Bin::Mul, Some((x, y)), _) => Some(Instr::Mul3(d, x, y, a.reg)),
             (Bin::Mul, None, Some((x, y))) => Some(Instr::Mul3(d, x, y, b.reg)),
@@ -351,7 +373,12 @@ impl Flattener<'_> {
             (Bin::Add, None, Some((x, y))) => Some(Instr::MulAdd(d, x, y, b.reg)),
             (Bin::Sub, Some((x, y)), _) => Some(Instr::SubMul(d, x, y, a.reg)),
             (Bin::Sub, None, Some((x, y))) => Some(Instr::MulSub(d, x, y, b.reg)),
-            _ => None,
+            _ => match (op, sb, sa) {
+                (Bin::Add, Some((s, x, y)), _) => Some(sum3(s, x, y, true, a.reg)),
+                (Bin::Add, None, Some((s, x, y))) => Some(sum3(s, x, y, true, b.reg)),
+                (Bin::Sub, None, Some((s, x, y))) => Some(sum3(s, x, y, false, b.reg)),
+                _ => None,
+            },
         };
         let ins = match fused {
             Some(ins) => {

@@ -19,7 +19,8 @@
 //!
 //! Speed: registers are `u16` and the register file is an array of [`MAX_REGS`] values, so
 //! every register index is in bounds by its type and the interpreter checks none; an
-//! instruction is 10 bytes; fused instructions (`(a·b)·c`, `a·b ± c`, `c − a·b`, `−(a·b)`)
+//! instruction is 10 bytes; fused instructions (`(a·b)·c`, `a·b ± c`, `c − a·b`, `−(a·b)`,
+//! `(a ± b) ± c`)
 //! perform the same roundings as the separate ones, in the same order, so the tape still does
 //! exactly the generated code's operations with fewer dispatches.
 
@@ -61,6 +62,14 @@ pub enum Instr {
     SubMul(Reg, Reg, Reg, Reg),
     /// `dst = −(a·b)`.
     NegMul(Reg, Reg, Reg),
+    /// `dst = (a + b) + c`.
+    AddAdd(Reg, Reg, Reg, Reg),
+    /// `dst = (a + b) − c`.
+    AddSub(Reg, Reg, Reg, Reg),
+    /// `dst = (a − b) + c`.
+    SubAdd(Reg, Reg, Reg, Reg),
+    /// `dst = (a − b) − c`.
+    SubSub(Reg, Reg, Reg, Reg),
     Neg(Reg, Reg),
     /// `dst = a.powi(k)`.
     Powi(Reg, Reg, i16),
@@ -98,6 +107,7 @@ impl Instr {
         match *self {
             Add(d, ..) | Sub(d, ..) | Mul(d, ..) | Div(d, ..) | Powf(d, ..) | NegMul(d, ..) => Some(d),
             Mul3(d, ..) | MulAdd(d, ..) | MulSub(d, ..) | SubMul(d, ..) => Some(d),
+            AddAdd(d, ..) | AddSub(d, ..) | SubAdd(d, ..) | SubSub(d, ..) => Some(d),
             Neg(d, _)
             | Powi(d, _, _)
             | Sqrt(d, _)
@@ -120,9 +130,14 @@ impl Instr {
     fn reads(&self) -> [Option<Reg>; 3] {
         use Instr::*;
         match *self {
-            Mul3(_, a, b, c) | MulAdd(_, a, b, c) | MulSub(_, a, b, c) | SubMul(_, a, b, c) => {
-                [Some(a), Some(b), Some(c)]
-            }
+            Mul3(_, a, b, c)
+            | MulAdd(_, a, b, c)
+            | MulSub(_, a, b, c)
+            | SubMul(_, a, b, c)
+            | AddAdd(_, a, b, c)
+            | AddSub(_, a, b, c)
+            | SubAdd(_, a, b, c)
+            | SubSub(_, a, b, c) => [Some(a), Some(b), Some(c)],
             Add(_, a, b) | Sub(_, a, b) | Mul(_, a, b) | Div(_, a, b) | Powf(_, a, b) | NegMul(_, a, b) => {
                 [Some(a), Some(b), None]
             }
@@ -226,6 +241,10 @@ macro_rules! eval_instr {
             MulSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] - $regs[r(c)],
             SubMul(d, a, b, c) => $regs[r(d)] = $regs[r(c)] - $regs[r(a)] * $regs[r(b)],
             NegMul(d, a, b) => $regs[r(d)] = -($regs[r(a)] * $regs[r(b)]),
+            AddAdd(d, a, b, c) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)] + $regs[r(c)],
+            AddSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)] - $regs[r(c)],
+            SubAdd(d, a, b, c) => $regs[r(d)] = $regs[r(a)] - $regs[r(b)] + $regs[r(c)],
+            SubSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] - $regs[r(b)] - $regs[r(c)],
             Neg(d, a) => $regs[r(d)] = -$regs[r(a)],
             Powi(d, a, k) => $regs[r(d)] = $regs[r(a)].powi(i32::from(k)),
             Powf(d, a, b) => $regs[r(d)] = $regs[r(a)].powf($regs[r(b)]),
@@ -404,9 +423,14 @@ impl Tape {
     }
 
     fn load(&self, regs: &mut [f64; MAX_REGS], params: &[f64], q: &[f64], qd: Option<&[f64]>, t: f64) {
+        regs[..self.n_params as usize].copy_from_slice(params);
+        self.load_state(regs, q, qd, t);
+    }
+
+    /// Loads the state only: the parameters are in place already ([`TapeModel`] keeps them so).
+    fn load_state(&self, regs: &mut [f64; MAX_REGS], q: &[f64], qd: Option<&[f64]>, t: f64) {
         let np = self.n_params as usize;
         let n = self.n_coords as usize;
-        regs[..np].copy_from_slice(params);
         regs[np..np + n].copy_from_slice(q);
         if let Some(qd) = qd {
             regs[np + n..np + 2 * n].copy_from_slice(qd);
@@ -635,11 +659,19 @@ impl Model for TapeModel {
 }
 
 impl SecondOrder for TapeModel {
+    // The register file holds `self.params` already (every change runs the prologue, which
+    // loads them; nothing else writes parameter registers): only the state is loaded.
     fn mass_into(&self, t: f64, q: &[f64], m: &mut [f64]) {
-        self.tape.mass_into(&mut self.regs(), &self.params, t, q, m);
+        let mut guard = self.regs();
+        let regs = &mut **guard;
+        self.tape.load_state(regs, q, None, t);
+        self.tape.run(&self.tape.mass, regs, &mut [m]);
     }
     fn forcing_into(&self, t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
-        self.tape.forcing_into(&mut self.regs(), &self.params, t, q, qd, h);
+        let mut guard = self.regs();
+        let regs = &mut **guard;
+        self.tape.load_state(regs, q, Some(qd), t);
+        self.tape.run(&self.tape.forcing, regs, &mut [h]);
     }
     fn mass_structure(&self) -> MassStructure {
         self.mass_structure
@@ -796,7 +828,11 @@ mod tests {
             ..oscillator()
         };
         let (k, c, q, qd) = (0.1, 0.7, 1.0 / 3.0, -2.0 / 7.0);
-        let cases: [(Instr, f64); 5] = [
+        let cases: [(Instr, f64); 9] = [
+            (AddAdd(6, 0, 1, 2), k + c + q),
+            (AddSub(6, 0, 1, 2), k + c - q),
+            (SubAdd(6, 0, 1, 2), k - c + q),
+            (SubSub(6, 0, 1, 2), k - c - q),
             (Mul3(6, 0, 1, 2), k * c * q),
             (MulAdd(6, 0, 1, 3), k * c + qd),
             (MulSub(6, 0, 1, 3), k * c - qd),
