@@ -64,19 +64,23 @@ pub fn parse_set(s: &str) -> Result<(String, f64), String> {
     Ok((name.trim().to_string(), value))
 }
 
-/// The model's default parameter values with the `--set` overrides applied (and the forward
-/// speed, when given); an unknown name is bad input, and so are values that break a condition
-/// validation checked at the defaults (a mass not positive, a relative load amplitude |a| ≥ 1,
-/// ...: [`rail_dsl::validate::check_param_values`]), which would otherwise give NaN forces.
+/// The parameter values of a run: the `--set` overrides (the last of a name wins) and the
+/// forward speed, when given, and every other parameter at its default, re-evaluated in
+/// declaration order from the values above it ([`rail_dsl::ir::Model::param_values_from`]), so
+/// that `param b = 2*a` follows `--set a=..` unless `b` is set itself. An unknown name is bad
+/// input, and so are values that break a condition validation checked at the defaults (a mass
+/// not positive, a relative load amplitude |a| ≥ 1, ...:
+/// [`rail_dsl::validate::check_param_values`]), which would otherwise give NaN forces, and a
+/// derived default that is no longer a finite number.
 pub fn parameter_values(
     model: &rail_dsl::ir::Model,
     sets: &[(String, f64)],
     speed: Option<f64>,
 ) -> Result<Vec<f64>, Failure> {
-    let mut values = model.param_values();
+    let mut given: Vec<Option<f64>> = vec![None; model.params.len()];
     for (name, value) in sets {
         match model.param_id(name) {
-            Some(p) => values[p.index()] = *value,
+            Some(p) => given[p.index()] = Some(*value),
             None => {
                 let known: Vec<&str> = model.params.iter().map(|p| p.name.as_str()).collect();
                 return Err(Failure::BadInput(format!(
@@ -89,7 +93,7 @@ pub fn parameter_values(
     }
     if let Some(v) = speed {
         match model.speed {
-            Some(p) => values[p.index()] = v,
+            Some(p) => given[p.index()] = Some(v),
             None => {
                 return Err(Failure::BadInput(format!(
                     "error: `--speed`: model `{}` declares no forward speed (`speed V = ...`)",
@@ -98,8 +102,72 @@ pub fn parameter_values(
             }
         }
     }
-    check_values(model, sets, speed, &values)?;
+    let values = model.param_values_from(&given);
+    let roots = override_roots(model, &given);
+    if let Some((i, p)) = model.params.iter().enumerate().find(|(i, _)| !values[*i].is_finite()) {
+        let origins = origins(model, sets, speed, &roots[i]).join(", ");
+        let origins = if origins.is_empty() { String::new() } else { format!("{origins}: ") };
+        return Err(Failure::BadInput(format!(
+            "error: {origins}the default of `{}` is not a finite number at these values, it is {}\n  help: set `{}` itself with `--set {}=VALUE`",
+            p.name, values[i], p.name, p.name
+        )));
+    }
+    check_values(model, sets, speed, &values, &roots)?;
     Ok(values)
+}
+
+/// For each parameter, the parameters whose overrides decide its value: itself when it is
+/// given or a plain number, else (a derived default) the roots of the parameters its default
+/// uses, so that a broken condition on `b = 2*a` names `--set a=..`. Declaration order, no
+/// repeats.
+fn override_roots(model: &rail_dsl::ir::Model, given: &[Option<f64>]) -> Vec<Vec<rail_dsl::ir::ParamId>> {
+    use rail_dsl::ir::{Expr, ParamId};
+    fn uses(e: &Expr, out: &mut Vec<ParamId>) {
+        match e {
+            Expr::Param(p) => out.push(*p),
+            Expr::Num(_) | Expr::Const(_) | Expr::Coord(_) | Expr::Cyclic(_) | Expr::Time => {}
+            Expr::Neg(a) | Expr::Call(_, a) => uses(a, out),
+            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) | Expr::Pow(a, b) => {
+                uses(a, out);
+                uses(b, out);
+            }
+        }
+    }
+    let mut roots: Vec<Vec<ParamId>> = Vec::with_capacity(model.params.len());
+    for (i, p) in model.params.iter().enumerate() {
+        let mut own = vec![ParamId(i as u32)];
+        if let (None, Some(default)) = (given[i], &p.default) {
+            let mut direct = Vec::new();
+            uses(default, &mut direct);
+            // A default uses only earlier parameters, whose roots are known.
+            own.extend(direct.iter().flat_map(|q| roots[q.index()].iter().copied()));
+            own.sort();
+            own.dedup();
+        }
+        roots.push(own);
+    }
+    roots
+}
+
+/// The overrides (`--set NAME=VALUE`, `--speed V`) of the parameters `params`, in order.
+fn origins(
+    model: &rail_dsl::ir::Model,
+    sets: &[(String, f64)],
+    speed: Option<f64>,
+    params: &[rail_dsl::ir::ParamId],
+) -> Vec<String> {
+    let mut origins: Vec<String> = params
+        .iter()
+        .flat_map(|&p| {
+            let name = &model.params[p.index()].name;
+            // The last `--set` of a name wins (as applied above).
+            let set = sets.iter().rev().find(|(n, _)| n == name).map(|(n, v)| format!("`--set {n}={v}`"));
+            let spd = (model.speed == Some(p)).then_some(speed).flatten().map(|v| format!("`--speed {v}`"));
+            set.into_iter().chain(spd)
+        })
+        .collect();
+    origins.dedup();
+    origins
 }
 
 /// Bad input when `values` break a value condition of the model; each diagnostic points at the
@@ -110,6 +178,7 @@ fn check_values(
     sets: &[(String, f64)],
     speed: Option<f64>,
     values: &[f64],
+    roots: &[Vec<rail_dsl::ir::ParamId>],
 ) -> Result<(), Failure> {
     let broken = rail_dsl::validate::check_param_values(model, values);
     if broken.is_empty() {
@@ -118,18 +187,11 @@ fn check_values(
     let diagnostics: Vec<rail_dsl::diag::Diagnostic> = broken
         .into_iter()
         .map(|b| {
-            let mut origins: Vec<String> = b
-                .params
-                .iter()
-                .flat_map(|&p| {
-                    let name = &model.params[p.index()].name;
-                    // The last `--set` of a name wins (as applied above).
-                    let set = sets.iter().rev().find(|(n, _)| n == name).map(|(n, v)| format!("`--set {n}={v}`"));
-                    let spd = (model.speed == Some(p)).then_some(speed).flatten().map(|v| format!("`--speed {v}`"));
-                    set.into_iter().chain(spd)
-                })
-                .collect();
-            origins.dedup();
+            let mut params: Vec<rail_dsl::ir::ParamId> =
+                b.params.iter().flat_map(|p| roots[p.index()].iter().copied()).collect();
+            params.sort();
+            params.dedup();
+            let origins = origins(model, sets, speed, &params);
             let mut d = b.diagnostic;
             if !origins.is_empty() {
                 d.message = format!("{}: {}", origins.join(", "), d.message);

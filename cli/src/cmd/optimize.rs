@@ -38,7 +38,9 @@ pub enum ObjectiveArg {
 pub struct Args {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Parameters to optimise, comma-separated.
+    /// Parameters to optimise, comma-separated. A parameter whose default is derived from them
+    /// (`param b = 2*a`) does not follow them during the search: it keeps its value at the start
+    /// (and `--write` writes that value), so optimise or `--set` it explicitly.
     #[arg(long, value_delimiter = ',', required = true, value_name = "NAME,NAME...")]
     pub params: Vec<String>,
     /// Forward speed of the margin, m/s (default: the model's `speed` value).
@@ -162,6 +164,8 @@ pub fn run(args: Args) -> Result<(), Failure> {
         ir.params.iter().filter_map(|p| p.bounds.map(|b| (p.name.as_str(), b))).collect();
     overrides.extend(args.bounds.iter().map(|(n, b)| (n.as_str(), *b)));
     let problem = Problem::new(model, &names, &overrides, objective).map_err(failure)?;
+    let start: Vec<f64> = (0..model.n_params()).map(|i| model.param(i)).collect();
+    check_bounds(ir, &problem, &start, &args.bounds)?;
     let opts = SearchOptions {
         starts: args.starts.max(1),
         seed: args.seed,
@@ -189,10 +193,56 @@ pub fn run(args: Args) -> Result<(), Failure> {
     let report = result.map_err(failure)?;
 
     if let Some(path) = &args.write {
-        let text = rewrite(ir, &report, &args)?;
+        let text = rewrite(ir, &report, &args, &start)?;
         std::fs::write(path, text).map_err(|e| Failure::Analysis(format!("cannot write `{}`: {e}", path.display())))?;
     }
     analysis::print(&report, args.model.json)
+}
+
+/// Bad input when an optimised parameter at an end of its box breaks a value condition of the
+/// model (a mass not positive, an inertia not positive definite, ...: the conditions
+/// [`rail_dsl::validate::check_param_values`] checks for `--set`), where the search would
+/// evaluate NaN forces or a singular mass matrix. Each parameter is tried at its LO and at its
+/// HI with every other parameter at the start values `start`; the message names the bounds
+/// (`--bounds NAME=LO..HI`, or the model's `in LO .. HI`) and the broken condition at its line.
+fn check_bounds(
+    ir: &rail_dsl::ir::Model,
+    problem: &Problem,
+    start: &[f64],
+    given: &[(String, (f64, f64))],
+) -> Result<(), Failure> {
+    let mut diagnostics = Vec::new();
+    for (&p, box_) in problem.params.iter().zip(&problem.bounds) {
+        let param = &ir.params[p];
+        let name = &param.name;
+        let (lo, hi) = (box_.lo, box_.hi);
+        // `--bounds` wins over the model's (as in `Problem::new`): the last one of a name.
+        let origin = if given.iter().any(|(n, _)| n == name) {
+            format!("`--bounds {name}={lo}..{hi}`")
+        } else {
+            format!("the bounds `in {lo} .. {hi}` (SI) of `{name}` in the model")
+        };
+        for (end, v) in [("LO", lo), ("HI", hi)] {
+            let mut values = start.to_vec();
+            values[p] = v;
+            for b in rail_dsl::validate::check_param_values(ir, &values) {
+                let mut d = b.diagnostic;
+                d.message = format!("{origin}: at {end}, {name} = {v}, {}", d.message);
+                if !given.iter().any(|(n, _)| n == name)
+                    && let Some(&span) = ir.spans.params.get(p)
+                {
+                    d = d.with_label(span, "bounds declared here");
+                }
+                d.help.get_or_insert_with(|| format!("narrow the bounds of `{name}` to values the model accepts"));
+                diagnostics.push(d);
+            }
+        }
+    }
+    if diagnostics.is_empty() {
+        return Ok(());
+    }
+    let sources: Vec<(String, String)> = ir.sources.iter().map(|s| (s.path.clone(), s.text.clone())).collect();
+    Err(Failure::BadInput(rail_dsl::diag::render(&diagnostics, &sources, crate::common::stderr_color())))
 }
 
 /// The `--sensitive` list, or the optimised parameters, with their weights.
@@ -309,8 +359,10 @@ fn provenance(ir: &rail_dsl::ir::Model, report: &OptimizeReport, args: &Args) ->
 }
 
 /// The model's source with every include spliced in, the optimised values and the `--set`
-/// overrides (other than the speed) written in SI, and the provenance comment on top.
-fn rewrite(ir: &rail_dsl::ir::Model, report: &OptimizeReport, args: &Args) -> Result<String, Failure> {
+/// overrides (other than the speed) written in SI, and the provenance comment on top. A
+/// derived parameter whose default uses an optimised one is written with its value `start`
+/// (the search kept it there), so the file describes the vehicle that was optimised.
+fn rewrite(ir: &rail_dsl::ir::Model, report: &OptimizeReport, args: &Args, start: &[f64]) -> Result<String, Failure> {
     let mut values: Vec<(String, f64)> = Vec::new();
     for (name, v) in &args.model.set {
         let is_speed = ir.speed.is_some_and(|s| ir.params[s.index()].name == *name);
@@ -322,9 +374,30 @@ fn rewrite(ir: &rail_dsl::ir::Model, report: &OptimizeReport, args: &Args) -> Re
         values.retain(|(n, _)| *n != p.name);
         values.push((p.name.clone(), p.best));
     }
+    let optimised: Vec<usize> =
+        report.parameters.iter().filter_map(|p| ir.param_id(&p.name).map(|id| id.index())).collect();
+    for (i, p) in ir.params.iter().enumerate() {
+        let follows = p.default.as_ref().is_some_and(|e| uses_any(e, &optimised));
+        if follows && !p.is_speed && !values.iter().any(|(n, _)| *n == p.name) {
+            values.push((p.name.clone(), start[i]));
+        }
+    }
     let mut next_file = 1;
     let body = splice(ir, 0, &values, &mut next_file)?;
     Ok(provenance(ir, report, args) + &body)
+}
+
+/// True when `e` mentions one of the parameters `params` (indices).
+fn uses_any(e: &rail_dsl::ir::Expr, params: &[usize]) -> bool {
+    use rail_dsl::ir::Expr;
+    match e {
+        Expr::Param(p) => params.contains(&p.index()),
+        Expr::Num(_) | Expr::Const(_) | Expr::Coord(_) | Expr::Cyclic(_) | Expr::Time => false,
+        Expr::Neg(a) | Expr::Call(_, a) => uses_any(a, params),
+        Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) | Expr::Pow(a, b) => {
+            uses_any(a, params) || uses_any(b, params)
+        }
+    }
 }
 
 /// File `file` with its edits; includes replaced by their (edited) text in the loader's order
