@@ -1,7 +1,9 @@
 //! First-order right-hand side `ẋ = (q̇, M⁻¹ h)`, mass-matrix solve included, for the
 //! wheelset, the bogie and the car: generated code (rail-models, through build.rs) against the
 //! interpreted tape (`rail_codegen::tape_model`), both through `rail_runtime`'s `FirstOrder`
-//! (LU of M per call), and for the wheelset against a hand-written Rust right-hand side.
+//! (M solved as its structure allows), and for the wheelset against a hand-written Rust
+//! right-hand side, called directly and through `FirstOrder` (with an LU of M, and with M
+//! claimed constant diagonal as the generated model reports it).
 //!
 //! Run: `cargo bench -p rail-tests --bench rhs`. The numbers are recorded in BENCHMARKS.md.
 
@@ -9,6 +11,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use rail_runtime::first_order::FirstOrder;
+use rail_runtime::model::MassStructure;
 use rail_runtime::{Model, SecondOrder};
 use rail_tests::repo_root;
 
@@ -75,10 +78,11 @@ fn hand_rhs(p: &Wheelset, x: &[f64; 4], xdot: &mut [f64; 4]) {
 }
 
 /// The same hand-written wheelset as a [`SecondOrder`] model, so it runs through the same
-/// `FirstOrder` (LU of M per call) as the generated and taped models: the difference to the
-/// generated model is then the kernels alone.
+/// `FirstOrder` as the generated and taped models: with the LU of a general M per call, or
+/// claiming M constant and diagonal as the generated model does — then the difference to the
+/// generated model is the kernels alone.
 #[derive(Debug)]
-struct HandWheelset(Wheelset);
+struct HandWheelset(Wheelset, MassStructure);
 
 impl Model for HandWheelset {
     fn name(&self) -> &str {
@@ -123,6 +127,9 @@ impl SecondOrder for HandWheelset {
         h[0] = xdot[2] * self.0.m;
         h[1] = xdot[3] * self.0.j;
     }
+    fn mass_structure(&self) -> MassStructure {
+        self.1
+    }
 }
 
 fn check_close(name: &str, what: &str, a: &[f64], b: &[f64]) {
@@ -150,11 +157,15 @@ fn bench_model<M: SecondOrder>(c: &mut Criterion, name: &str, generated: M) {
         hand_rhs(&WHEELSET, &xh, &mut dh);
         check_close(name, "generated and hand-written", &xg, &dh);
         group.bench_function("hand-written", |b| b.iter(|| hand_rhs(black_box(&WHEELSET), black_box(&xh), &mut dh)));
-        let mut hf = FirstOrder::new(HandWheelset(WHEELSET));
-        let mut xf = vec![0.0; 4];
-        hf.rhs_into(0.0, &x, &mut xf).unwrap();
-        check_close(name, "generated and hand-written through FirstOrder", &xg, &xf);
-        group.bench_function("hand-written+LU", |b| b.iter(|| hf.rhs_into(0.0, black_box(&x), &mut xf).unwrap()));
+        for (label, structure) in
+            [("hand-written+LU", MassStructure::General), ("hand-written+diagonal", MassStructure::ConstantDiagonal)]
+        {
+            let mut hf = FirstOrder::new(HandWheelset(WHEELSET, structure));
+            let mut xf = vec![0.0; 4];
+            hf.rhs_into(0.0, &x, &mut xf).unwrap();
+            check_close(name, "generated and hand-written through FirstOrder", &xg, &xf);
+            group.bench_function(label, |b| b.iter(|| hf.rhs_into(0.0, black_box(&x), &mut xf).unwrap()));
+        }
     }
     group.finish();
 }
