@@ -2,7 +2,7 @@
 //!
 //! After [`root_locus`]: the roots at every speed of a uniform grid, arranged in branches so that
 //! a branch follows one mode. The eigenvalues of every speed are computed without vectors (on
-//! all cores). A branch's next root is predicted by linear extrapolation from its previous two
+//! one worker thread per core, while the calling thread matches them as they arrive). A branch's next root is predicted by linear extrapolation from its previous two
 //! (`2λ_{k−1} − λ_{k−2}`), and where the prediction is unambiguous ([`match_by_prediction`]:
 //! every branch's nearest root is at most [`SEPARATION`] of the distance to any root of a
 //! different value, and each repeated root is claimed by as many branches as its multiplicity)
@@ -26,7 +26,7 @@ use serde::Serialize;
 
 use crate::eigen::{AnalysisError, C64, Mode, Vectors, eig_linear, root_order};
 use crate::model::{Linear, LinearExt, LinearMatrices};
-use crate::stability::{DEFAULT_SPEED_RANGE, parallel_map};
+use crate::stability::DEFAULT_SPEED_RANGE;
 
 /// How [`root_locus`] samples.
 #[derive(Clone, Debug, PartialEq)]
@@ -281,8 +281,9 @@ fn trace<T: Linear + ?Sized>(
 ) -> Result<(Locus, usize), AnalysisError> {
     let speeds: Vec<f64> = (0..points).map(|k| lo + (hi - lo) * k as f64 / (points - 1) as f64).collect();
     let coords = model.coord_names();
-    // Model evaluations in order, eigenvalue problems (no vectors) on all cores, matching in
-    // order.
+    // Model evaluations in order; then the eigenvalue problems (no vectors) on worker threads,
+    // one per core, while this thread matches the spectra as they arrive: the matching and
+    // the ambiguous steps' eigenvectors overlap the workers' solves.
     let matrices: Vec<LinearMatrices> = speeds
         .iter()
         .map(|&v| {
@@ -291,13 +292,47 @@ fn trace<T: Linear + ?Sized>(
         })
         .collect();
     let with_vectors = |k: usize| eig_linear(&matrices[k], Vectors::Right).map_err(|e| e.at_speed(speeds[k]));
-    let first = with_vectors(0)?;
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get()).clamp(1, (points - 1).max(1));
+    std::thread::scope(|scope| {
+        let mut receivers = Vec::with_capacity(workers);
+        for w in 0..workers {
+            let (tx, rx) = std::sync::mpsc::channel();
+            receivers.push(rx);
+            let matrices = &matrices;
+            scope.spawn(move || {
+                for k in (1 + w..points).step_by(workers) {
+                    // A closed channel means the matching stopped on an error: stop too.
+                    if tx.send(eig_linear(&matrices[k], Vectors::None)).is_err() {
+                        return;
+                    }
+                }
+            });
+        }
+        let first = with_vectors(0)?;
+        match_spectra(&first, &receivers, &speeds, &coords, &with_vectors)
+    })
+    .map(|(spectra, track, branches, vector_steps)| {
+        let locus = assemble(model, p, speeds, spectra, track, branches);
+        (locus, vector_steps)
+    })
+}
+
+/// Spectra, roots in branch order per speed, branches and the number of vector steps.
+type Matched = (Vec<Vec<C64>>, Vec<Vec<C64>>, Vec<Branch>, usize);
+
+/// The matching of [`trace`]: branches from the first speed's modes, then speed by speed by
+/// prediction or, where ambiguous, by eigenvectors. `receivers[w]` yields the eigenvalues of
+/// speeds `1 + w, 1 + w + T, …` in order.
+fn match_spectra(
+    first: &crate::eigen::Eigen,
+    receivers: &[std::sync::mpsc::Receiver<Result<crate::eigen::Eigen, AnalysisError>>],
+    speeds: &[f64],
+    coords: &[String],
+    with_vectors: &dyn Fn(usize) -> Result<crate::eigen::Eigen, AnalysisError>,
+) -> Result<Matched, AnalysisError> {
+    let points = speeds.len();
     let mut spectra: Vec<Vec<C64>> = Vec::with_capacity(points);
     spectra.push(first.values.clone());
-    for (e, &v) in parallel_map(&matrices[1..], |lin| eig_linear(lin, Vectors::None)).into_iter().zip(&speeds[1..]) {
-        spectra.push(e.map_err(|err| err.at_speed(v))?.values);
-    }
-
     // First speed: branches in root order, labelled by their modes.
     let vectors = first.right.as_ref().expect("right vectors were asked for");
     let mut idx: Vec<usize> = (0..first.values.len()).collect();
@@ -306,7 +341,7 @@ fn trace<T: Linear + ?Sized>(
     let mut branches: Vec<Branch> = Vec::with_capacity(idx.len());
     for (k, &j) in idx.iter().enumerate() {
         let q: Vec<C64> = (0..n).map(|i| vectors[(i, j)]).collect();
-        let mode = Mode::from_vector(&q, &coords);
+        let mode = Mode::from_vector(&q, coords);
         branches.push(Branch {
             label: format!("{}#{}", mode.dominant.join("+"), k + 1),
             re: Vec::with_capacity(points),
@@ -321,6 +356,12 @@ fn trace<T: Linear + ?Sized>(
     let mut last_error = vec![0.0; track[0].len()];
     let mut cached: Option<(usize, crate::eigen::Eigen)> = None;
     for k in 1..points {
+        // The workers' results arrive in speed order, worker (k − 1) mod T holding speed k.
+        let values = match receivers[(k - 1) % receivers.len()].recv() {
+            Ok(r) => r.map_err(|err| err.at_speed(speeds[k]))?.values,
+            Err(_) => return Err(AnalysisError::BadInput("a locus worker thread stopped".into())),
+        };
+        spectra.push(values);
         // Linear extrapolation from the previous two speeds (constant from the first); a
         // quadratic one from three was measured to need more vector steps (it amplifies the
         // kinks where real roots meet and leave the axis).
@@ -357,6 +398,18 @@ fn trace<T: Linear + ?Sized>(
         }
         track.push(next);
     }
+    Ok((spectra, track, branches, vector_steps))
+}
+
+/// The [`Locus`] from the matched branches.
+fn assemble<T: Linear + ?Sized>(
+    model: &T,
+    p: usize,
+    speeds: Vec<f64>,
+    spectra: Vec<Vec<C64>>,
+    track: Vec<Vec<C64>>,
+    mut branches: Vec<Branch>,
+) -> Locus {
     for roots in &track {
         for (b, z) in branches.iter_mut().zip(roots) {
             b.re.push(z.re);
@@ -364,14 +417,7 @@ fn trace<T: Linear + ?Sized>(
         }
     }
     let h_max = spectra.iter().map(|s| s.iter().map(|z| z.re).fold(f64::NEG_INFINITY, f64::max)).collect();
-    let locus = Locus {
-        parameter: model.param_name(p).to_string(),
-        unit: model.param_unit(p).to_string(),
-        speeds,
-        h_max,
-        branches,
-    };
-    Ok((locus, vector_steps))
+    Locus { parameter: model.param_name(p).to_string(), unit: model.param_unit(p).to_string(), speeds, h_max, branches }
 }
 
 /// Speed colour: blue (low) to red (high).
