@@ -7,7 +7,8 @@
 //! places, temporaries allocated from a free list (a register is freed after its last read),
 //! so the register file stays about as small as the widest point of any kernel. A product read
 //! once by the operation right after it is fused into that operation (`Mul3`, `MulAdd`,
-//! `MulSub`, `SubMul`, `NegMul`), likewise a sum continued by a sum (`AddAdd` … `SubSub`):
+//! `MulSub`, `SubMul`, `NegMul`; two products summed, `MulMulAdd`, `MulMulSub`), likewise a sum
+//! continued by a sum (`AddAdd` … `SubSub`):
 //! the same roundings in the same order, one dispatch fewer.
 //!
 //! The parameter prologue ([`KernelSet::prologue`]) becomes the tape's prologue block: entry k
@@ -310,6 +311,20 @@ impl Flattener<'_> {
         }
     }
 
+    /// The operands of both products when `a = x·y` and `b = z·w` are the last two
+    /// instructions, in that order, each read once: `a ± b` becomes one `MulMulAdd`/`MulMulSub`
+    /// (the same three roundings). b's code is then the one instruction after a's, so nothing
+    /// between them writes x, y, z or w.
+    fn products(&self, a: Val, b: Val) -> Option<(Reg, Reg, Reg, Reg)> {
+        if !(a.scratch && b.scratch && a.temp.is_none() && b.temp.is_none()) {
+            return None;
+        }
+        match self.instrs.as_slice() {
+            [.., Instr::Mul(da, x, y), Instr::Mul(db, z, w)] if *da == a.reg && *db == b.reg => Some((*x, *y, *z, *w)),
+            _ => None,
+        }
+    }
+
     /// The operands of the last instruction if it is the sum or difference `v = x ± y`, read
     /// once, and whether it is a sum.
     fn sum(&self, v: Val) -> Option<(bool, Reg, Reg)> {
@@ -366,6 +381,13 @@ impl Flattener<'_> {
             (false, true) => Instr::SubAdd(d, x, y, c),
             (false, false) => Instr::SubSub(d, x, y, c),
         };
+        if let (Bin::Add | Bin::Sub, Some((x, y, z, w))) = (op, self.products(a, b)) {
+            self.instrs.pop();
+            self.instrs.pop();
+            let add = matches!(op, Bin::Add);
+            self.instrs.push(if add { Instr::MulMulAdd(d, x, y, z, w) } else { Instr::MulMulSub(d, x, y, z, w) });
+            return Val { reg: d, scratch: true, temp: None };
+        }
         let fused = match (op, fb, fa) {
             (Bin::Mul, Some((x, y)), _) => Some(Instr::Mul3(d, x, y, a.reg)),
             (Bin::Mul, None, Some((x, y))) => Some(Instr::Mul3(d, x, y, b.reg)),

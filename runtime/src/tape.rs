@@ -42,7 +42,7 @@ pub type Registers = Box<[f64; MAX_REGS]>;
 
 /// The version of the instruction set and of the JSON layout; [`Tape::check`] refuses others.
 /// 2: `u16` registers, fused multiplications.
-pub const TAPE_FORMAT: u32 = 2;
+pub const TAPE_FORMAT: u32 = 3;
 
 /// One instruction. `dst` is always the first field.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -62,6 +62,10 @@ pub enum Instr {
     SubMul(Reg, Reg, Reg, Reg),
     /// `dst = −(a·b)`.
     NegMul(Reg, Reg, Reg),
+    /// `dst = a·b + c·d`: the sums of products that fill linearised mechanics.
+    MulMulAdd(Reg, Reg, Reg, Reg, Reg),
+    /// `dst = a·b − c·d`.
+    MulMulSub(Reg, Reg, Reg, Reg, Reg),
     /// `dst = (a + b) + c`.
     AddAdd(Reg, Reg, Reg, Reg),
     /// `dst = (a + b) − c`.
@@ -107,6 +111,7 @@ impl Instr {
         match *self {
             Add(d, ..) | Sub(d, ..) | Mul(d, ..) | Div(d, ..) | Powf(d, ..) | NegMul(d, ..) => Some(d),
             Mul3(d, ..) | MulAdd(d, ..) | MulSub(d, ..) | SubMul(d, ..) => Some(d),
+            MulMulAdd(d, ..) | MulMulSub(d, ..) => Some(d),
             AddAdd(d, ..) | AddSub(d, ..) | SubAdd(d, ..) | SubSub(d, ..) => Some(d),
             Neg(d, _)
             | Powi(d, _, _)
@@ -126,10 +131,11 @@ impl Instr {
             Store { .. } => None,
         }
     }
-    /// The registers read (at most three).
-    fn reads(&self) -> [Option<Reg>; 3] {
+    /// The registers read (at most four).
+    fn reads(&self) -> [Option<Reg>; 4] {
         use Instr::*;
         match *self {
+            MulMulAdd(_, a, b, c, d) | MulMulSub(_, a, b, c, d) => [Some(a), Some(b), Some(c), Some(d)],
             Mul3(_, a, b, c)
             | MulAdd(_, a, b, c)
             | MulSub(_, a, b, c)
@@ -137,9 +143,9 @@ impl Instr {
             | AddAdd(_, a, b, c)
             | AddSub(_, a, b, c)
             | SubAdd(_, a, b, c)
-            | SubSub(_, a, b, c) => [Some(a), Some(b), Some(c)],
+            | SubSub(_, a, b, c) => [Some(a), Some(b), Some(c), None],
             Add(_, a, b) | Sub(_, a, b) | Mul(_, a, b) | Div(_, a, b) | Powf(_, a, b) | NegMul(_, a, b) => {
-                [Some(a), Some(b), None]
+                [Some(a), Some(b), None, None]
             }
             Neg(_, a)
             | Powi(_, a, _)
@@ -155,8 +161,8 @@ impl Instr {
             | Atan(_, a)
             | Relu(_, a)
             | Heaviside(_, a)
-            | Table(_, a, _) => [Some(a), None, None],
-            Store { src, .. } => [Some(src), None, None],
+            | Table(_, a, _) => [Some(a), None, None, None],
+            Store { src, .. } => [Some(src), None, None, None],
         }
     }
 }
@@ -241,6 +247,8 @@ macro_rules! eval_instr {
             MulSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] - $regs[r(c)],
             SubMul(d, a, b, c) => $regs[r(d)] = $regs[r(c)] - $regs[r(a)] * $regs[r(b)],
             NegMul(d, a, b) => $regs[r(d)] = -($regs[r(a)] * $regs[r(b)]),
+            MulMulAdd(d, a, b, c, e) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] + $regs[r(c)] * $regs[r(e)],
+            MulMulSub(d, a, b, c, e) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] - $regs[r(c)] * $regs[r(e)],
             AddAdd(d, a, b, c) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)] + $regs[r(c)],
             AddSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)] - $regs[r(c)],
             SubAdd(d, a, b, c) => $regs[r(d)] = $regs[r(a)] - $regs[r(b)] + $regs[r(c)],
@@ -828,7 +836,7 @@ mod tests {
             ..oscillator()
         };
         let (k, c, q, qd) = (0.1, 0.7, 1.0 / 3.0, -2.0 / 7.0);
-        let cases: [(Instr, f64); 9] = [
+        let cases: [(Instr, f64); 11] = [
             (AddAdd(6, 0, 1, 2), k + c + q),
             (AddSub(6, 0, 1, 2), k + c - q),
             (SubAdd(6, 0, 1, 2), k - c + q),
@@ -838,6 +846,8 @@ mod tests {
             (MulSub(6, 0, 1, 3), k * c - qd),
             (SubMul(6, 0, 1, 3), qd - k * c),
             (NegMul(6, 0, 2), -(k * q)),
+            (MulMulAdd(6, 0, 1, 2, 3), k * c + q * qd),
+            (MulMulSub(6, 0, 1, 2, 3), k * c - q * qd),
         ];
         for (ins, want) in cases {
             let mut info = info();
