@@ -379,42 +379,24 @@ fn finish(
     let norm_a = ab.norm().max(f64::MIN_POSITIVE);
     let mut residual: f64 = 0.0;
     let want_right = right.is_some();
-    let right = match right {
-        Some((mut v, r)) => {
-            let mut r = r / norm_a;
-            let parallel = parallel_copies(&values, &v, norm_a);
-            if r > REFINE_LIMIT || parallel.iter().any(|&p| p) {
-                refine_vectors(ab, &values, &mut v, false, &parallel);
-                r = complex_residual(ab, &values, &v, false) / norm_a;
-            }
-            residual = residual.max(r);
-            // v = D w: right vectors of A from those of D⁻¹ A D.
-            for (i, di) in d.iter().enumerate() {
-                v.row_mut(i).scale_mut(*di);
-            }
-            normalise_columns(&mut v);
-            Some(v)
+    // Refined where poor or not spanning a repeated root's eigenspace, then back to A:
+    // right v = D w (A = D Ab D⁻¹); left u = D⁻¹ u_b, since u_bᴴ Ab = λ u_bᴴ ⇒ (u_bᴴ D⁻¹) A = λ (u_bᴴ D⁻¹).
+    let mut finish_side = |(mut v, r): (DMatrix<C64>, f64), left: bool| {
+        let mut r = r / norm_a;
+        let parallel = parallel_copies(&values, &v, norm_a);
+        if r > REFINE_LIMIT || parallel.iter().any(|&p| p) {
+            refine_vectors(ab, &values, &mut v, left, &parallel);
+            r = complex_residual(ab, &values, &v, left) / norm_a;
         }
-        None => None,
-    };
-    let left = match left {
-        Some((mut u, r)) => {
-            let mut r = r / norm_a;
-            let parallel = parallel_copies(&values, &u, norm_a);
-            if r > REFINE_LIMIT || parallel.iter().any(|&p| p) {
-                refine_vectors(ab, &values, &mut u, true, &parallel);
-                r = complex_residual(ab, &values, &u, true) / norm_a;
-            }
-            residual = residual.max(r);
-            // u_bᴴ (D⁻¹ A D) = λ u_bᴴ ⇒ (u_bᴴ D⁻¹) A = λ (u_bᴴ D⁻¹): u = D⁻¹ u_b.
-            for (i, di) in d.iter().enumerate() {
-                u.row_mut(i).scale_mut(1.0 / *di);
-            }
-            normalise_columns(&mut u);
-            Some(u)
+        residual = residual.max(r);
+        for (i, di) in d.iter().enumerate() {
+            v.row_mut(i).scale_mut(if left { 1.0 / *di } else { *di });
         }
-        None => None,
+        normalise_columns(&mut v);
+        v
     };
+    let right = right.map(|side| finish_side(side, false));
+    let left = left.map(|side| finish_side(side, true));
     if residual.is_nan() || residual > RESIDUAL_LIMIT {
         return Err(not_converged(residual));
     }

@@ -202,29 +202,12 @@ pub fn solve_lyapunov(a: &DMatrix<f64>, q: &DMatrix<f64>) -> Result<DMatrix<f64>
     Ok(p)
 }
 
-/// Diagonal blocks of a real Schur form: (start, size) with size 1 or 2.
-fn schur_blocks(t: &DMatrix<f64>) -> Vec<(usize, usize)> {
-    let n = t.nrows();
-    let mut blocks = Vec::new();
-    let mut i = 0;
-    while i < n {
-        if i + 1 < n && t[(i + 1, i)] != 0.0 {
-            blocks.push((i, 2));
-            i += 2;
-        } else {
-            blocks.push((i, 1));
-            i += 1;
-        }
-    }
-    blocks
-}
-
 /// Solves `TᵀX + XT = R` for quasi-upper-triangular T: block (i, j) satisfies
 /// `T_iiᵀ X_ij + X_ij T_jj = R_ij − Σ_{k<i} T_kiᵀ X_kj − Σ_{l<j} X_il T_lj`, solved in order of
 /// increasing i, then j, as a Kronecker system of order ≤ 4.
 fn solve_quasi_triangular(t: &DMatrix<f64>, r: &DMatrix<f64>, norm_a: f64) -> Result<DMatrix<f64>, AnalysisError> {
     let n = t.nrows();
-    let blocks = schur_blocks(t);
+    let blocks = crate::eigen::hqr::diagonal_blocks(t.as_slice(), n);
     let mut x = DMatrix::<f64>::zeros(n, n);
     for &(i0, p) in &blocks {
         for &(j0, q) in &blocks {

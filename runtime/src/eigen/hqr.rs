@@ -537,7 +537,7 @@ fn standard_2x2(mut a: f64, mut b: f64, mut c: f64, mut d: f64) -> Block2 {
 }
 
 /// The diagonal blocks of a quasi upper triangular T: `(first row, size)` with size 1 or 2.
-fn diagonal_blocks(t: &[f64], n: usize) -> Vec<(usize, usize)> {
+pub(crate) fn diagonal_blocks(t: &[f64], n: usize) -> Vec<(usize, usize)> {
     let mut blocks = Vec::with_capacity(n);
     let mut k = 0;
     while k < n {
