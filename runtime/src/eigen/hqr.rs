@@ -1,17 +1,24 @@
-//! Eigenvalues only, for the small dense matrices rail meets (orders up to a few hundred): a
-//! Householder reduction to upper Hessenberg form and the Francis double-shift QR iteration,
-//! after LAPACK's `dgehd2` and `dlahqr` with `wantt = wantz = false` (Golub & Van Loan,
-//! *Matrix Computations*, 4th ed., alg. 7.4.2 and 7.5.2).
+//! The real eigenproblem for the small dense matrices rail meets (orders up to a few hundred):
+//! Householder reduction to upper Hessenberg form and the Francis double-shift QR iteration
+//! after LAPACK's `dgehd2` and `dlahqr` (Golub & Van Loan, *Matrix Computations*, 4th ed.,
+//! alg. 7.4.2 and 7.5.2), with 2 × 2 blocks standardised by `dlanv2`; eigenvectors from the
+//! Schur form by back-substitution after `dtrevc`.
 //!
 //! Why our own: the root locus and the critical-speed scan solve hundreds of eigenvalue
-//! problems of order ≈ 36 without vectors. Without the Schur form, the QR sweeps need touch only
-//! the active window `[l, i]` of the Hessenberg matrix, and the reflectors are three numbers
-//! whose norm needs no overflow guard beyond the one below; faer's `lahqr` (used for the
-//! vectors) keeps the whole Schur form. BENCHMARKS.md "Linear analysis" has the numbers.
+//! problems of order ≈ 36, most without vectors. Without the Schur form ([`eigenvalues`]) the
+//! QR sweeps need touch only the active window `[l, i]` of the Hessenberg matrix; the
+//! reflectors are three numbers whose norm needs no overflow guard beyond the one in
+//! `reflector`. faer's `lahqr`, which rail used before, keeps the whole Schur form and spent
+//! about half its time in generic reflector code. BENCHMARKS.md "Linear analysis" has the
+//! numbers.
 //!
-//! After [`eigenvalues`]: either every eigenvalue, complex pairs adjacent with the positive
-//! imaginary part first, or [`NotConverged`] naming the row at which the iteration stopped
-//! after `30·max(10, window)` sweeps for one deflation (LAPACK's cap).
+//! After [`eigenvalues`] or [`schur`]: either every eigenvalue, complex pairs adjacent with the
+//! positive imaginary part first (and for [`schur`] the quasi-triangular T and orthogonal Z
+//! with `A = Z T Zᵀ`), or [`NotConverged`] naming the row at which the iteration stopped after
+//! `30·max(10, n)` sweeps for one deflation (LAPACK's cap). [`right_vectors`] and
+//! [`left_vectors`] solve `(T − λI) y = 0` and `(Tᵀ − λ̄I) w = 0` with tiny pivots perturbed to
+//! `ε|λ|` (dtrevc's safeguard), so a repeated root gets accurate vectors with small residuals;
+//! whether its copies span the eigenspace is checked by the caller ([`super::eig`]).
 
 use super::C64;
 
