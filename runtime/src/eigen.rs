@@ -241,41 +241,18 @@ impl Eigen {
     }
 }
 
-/// Orders up to which eigenvalues without vectors come from our own double-shift QR
-/// ([`hqr`]) rather than faer's: above it faer's blocked multishift QR wins.
+/// Orders up to which [`eig`] uses our own double-shift QR and back-substitution ([`hqr`])
+/// rather than faer's: above it faer's blocked multishift QR wins.
 pub const SMALL_ORDER: usize = 150;
 
 /// Eigen-decomposition of a real square matrix: Parlett–Reinsch balancing, Hessenberg
-/// reduction and shifted QR, back-transformation, residual check (see the module docs). Without
-/// vectors and up to [`SMALL_ORDER`], the QR is our own eigenvalues-only [`hqr`]; otherwise faer's.
+/// reduction and shifted QR, back-transformation, residual check (see the module docs). Up to
+/// [`SMALL_ORDER`] the QR is our own [`hqr`]; above it faer's.
 pub fn eig(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
     if a.nrows() == a.ncols() && a.nrows() <= SMALL_ORDER {
-        return match vectors {
-            Vectors::None => eig_values_small(a),
-            _ => eig_small(a, vectors),
-        };
+        return eig_small(a, vectors);
     }
     eig_faer(a, vectors)
-}
-
-/// Eigenvalues only by [`hqr::eigenvalues`], checked against the trace as [`eig_faer`] is.
-fn eig_values_small(a: &DMatrix<f64>) -> Result<Eigen, AnalysisError> {
-    let n = a.nrows();
-    check_finite("A", a)?;
-    let mut ab = a.clone();
-    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut ab);
-    let trace = ab.trace();
-    let norm_a = ab.norm().max(f64::MIN_POSITIVE);
-    let values = hqr::eigenvalues(ab.as_mut_slice(), n).map_err(|_| AnalysisError::NoConvergence {
-        order: n,
-        residual: f64::INFINITY,
-        speed: None,
-    })?;
-    if values.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
-        return Err(AnalysisError::NoConvergence { order: n, residual: f64::INFINITY, speed: None });
-    }
-    check_trace(&values, trace, norm_a)?;
-    Ok(Eigen { values, right: None, left: None, residual: 0.0 })
 }
 
 /// Σ λ = tr A, the check on eigenvalues computed without vectors.
@@ -336,21 +313,24 @@ pub fn eig_faer(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisErr
     finish(&ab, &d, values, right, left)
 }
 
-/// Eigenvalues and vectors by our own Schur form ([`hqr::schur`]) and back-substitution
-/// ([`hqr::right_vectors`], [`hqr::left_vectors`]), for orders up to [`SMALL_ORDER`].
+/// Our own QR ([`hqr`]), for orders up to [`SMALL_ORDER`]: eigenvalues only by
+/// [`hqr::eigenvalues`] (active window, no Schur form), or the Schur form ([`hqr::schur`]) and
+/// back-substitution ([`hqr::right_vectors`], [`hqr::left_vectors`]); checked by [`finish`] as
+/// faer's results are.
 fn eig_small(a: &DMatrix<f64>, vectors: Vectors) -> Result<Eigen, AnalysisError> {
     let n = a.nrows();
     check_finite("A", a)?;
     let mut ab = a.clone();
     let d = nalgebra::linalg::balancing::balance_parlett_reinsch(&mut ab);
     let mut t = ab.clone();
-    let (values, z) = hqr::schur(t.as_mut_slice(), n).map_err(|_| AnalysisError::NoConvergence {
-        order: n,
-        residual: f64::INFINITY,
-        speed: None,
-    })?;
+    let not_converged = || AnalysisError::NoConvergence { order: n, residual: f64::INFINITY, speed: None };
+    let (values, z) = if vectors == Vectors::None {
+        (hqr::eigenvalues(t.as_mut_slice(), n).map_err(|_| not_converged())?, Vec::new())
+    } else {
+        hqr::schur(t.as_mut_slice(), n).map_err(|_| not_converged())?
+    };
     if values.iter().any(|z| !(z.re.is_finite() && z.im.is_finite())) {
-        return Err(AnalysisError::NoConvergence { order: n, residual: f64::INFINITY, speed: None });
+        return Err(not_converged());
     }
     let as_matrix = |columns: Vec<Vec<C64>>| DMatrix::from_fn(n, n, |i, j| columns[j][i]);
     let with_residual = |v: DMatrix<C64>, left: bool| {

@@ -17,3 +17,14 @@ pub fn model_files() -> Vec<PathBuf> {
     files.sort();
     files
 }
+
+/// A model file (path relative to the repository root) as its validated IR and the tape model
+/// the CLI would run; a model that does not load panics with its rendered diagnostics.
+pub fn load_tape(relative: &str) -> (rail_dsl::ir::Model, rail_runtime::tape::TapeModel) {
+    let ir = match rail_dsl::load(&repo_root().join(relative)) {
+        Ok(l) => l.model,
+        Err(r) => panic!("{}", r.render()),
+    };
+    let tape = rail_codegen::tape_model(&ir).unwrap_or_else(|d| panic!("{relative}: {d:?}"));
+    (ir, tape)
+}

@@ -8,8 +8,6 @@
 //! for A > δ (the best uniform slope of the dead band on [−A, A], derived in
 //! `rail_runtime::chebyshev`'s tests).
 
-use std::path::PathBuf;
-
 use rail_codegen::mechanics::nonlinear::scalar_nonlinearities;
 use rail_runtime::chebyshev::{
     AlgebraicLimitCycle, LimitCycleOptions, Linearisation, ScalarNonlinearity, equivalent_state, limit_cycles,
@@ -18,15 +16,7 @@ use rail_runtime::first_order::FirstOrder;
 use rail_runtime::integrate::{Dopri5, Options, Output};
 use rail_runtime::{LinearExt, Model};
 
-fn load(name: &str) -> (rail_dsl::ir::Model, rail_runtime::tape::TapeModel) {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(name);
-    let ir = match rail_dsl::load(&path) {
-        Ok(l) => l.model,
-        Err(r) => panic!("{}", r.render()),
-    };
-    let tape = rail_codegen::tape_model(&ir).unwrap_or_else(|d| panic!("{d:?}"));
-    (ir, tape)
-}
+use rail_tests::load_tape as load;
 
 fn params(m: &impl Model) -> Vec<f64> {
     (0..m.n_params()).map(|i| m.param(i)).collect()

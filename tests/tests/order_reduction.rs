@@ -2,26 +2,15 @@
 //! stability-of-locomotives-and-cars: a car with double suspension, 32nd → 4th order, 3 % in
 //! frequency and 5 % in limit-cycle amplitude), on the 17-DOF passenger car (order 34).
 
-use std::path::PathBuf;
-
 use rail_codegen::mechanics::nonlinear::scalar_nonlinearities;
 use rail_runtime::chebyshev::{LimitCycleOptions, equivalent_system, limit_cycles};
 use rail_runtime::eigen::{Vectors, eig, first_order};
 use rail_runtime::first_order::FirstOrder;
 use rail_runtime::integrate::{Dopri5, Options, Output, Problem};
 use rail_runtime::reduce::{ModalBasis, Reduced, modal_basis};
-use rail_runtime::tape::TapeModel;
 use rail_runtime::{LinearExt, Model};
 
-fn load(name: &str) -> (rail_dsl::ir::Model, TapeModel) {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..").join(name);
-    let ir = match rail_dsl::load(&path) {
-        Ok(l) => l.model,
-        Err(r) => panic!("{}", r.render()),
-    };
-    let tape = rail_codegen::tape_model(&ir).unwrap_or_else(|d| panic!("{d:?}"));
-    (ir, tape)
-}
+use rail_tests::load_tape as load;
 
 #[test]
 fn reduced_linear_roots_are_the_kept_roots() {
