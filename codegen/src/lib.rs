@@ -14,6 +14,7 @@ pub mod kernel;
 pub mod mechanics;
 pub mod sym;
 pub mod tape_compile;
+pub mod tape_schedule;
 
 pub use builder::{Builder, compile_models};
 pub use emit::{generate, generate_source};

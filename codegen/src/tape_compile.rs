@@ -3,13 +3,16 @@
 //!
 //! Each lowered kernel ([`crate::kernel::Lowered`]) is flattened in post-order, operand by
 //! operand as the Rust emitter prints it, so the tape performs the same floating-point
-//! operations in the same order as generated code. Registers: inputs and constants at fixed
+//! operations on the same operands as generated code. Registers: inputs and constants at fixed
 //! places, temporaries allocated from a free list (a register is freed after its last read),
 //! so the register file stays about as small as the widest point of any kernel. A product read
 //! once by the operation right after it is fused into that operation (`Mul3`, `MulAdd`,
 //! `MulSub`, `SubMul`, `NegMul`; two products summed, `MulMulAdd`, `MulMulSub`), likewise a sum
 //! continued by a sum (`AddAdd` … `SubSub`):
-//! the same roundings in the same order, one dispatch fewer.
+//! the same roundings in the same order, one dispatch fewer. Each block except the prologue is
+//! then reordered for the interpreter, like instructions next to each other, and its
+//! registers allocated again ([`crate::tape_schedule`]); the operations and their operands do
+//! not change, so the values stay bitwise those of generated code.
 //!
 //! The parameter prologue ([`KernelSet::prologue`]) becomes the tape's prologue block: entry k
 //! is flattened and stored into prologue register k, which the mass and forcing blocks read.
@@ -134,8 +137,10 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Result<Tape, String> {
             f.instrs.push(Instr::Store { buf: o.buf, idx: o.idx as u16, src: r.reg });
             f.release(r);
         }
-        peak = peak.max(f.next);
-        blocks.push(Block { instrs: f.instrs });
+        // Reordered for long runs of one kind; the registers allocated again.
+        let (instrs, used) = crate::tape_schedule::schedule(&f.instrs, reg(layout.first_temp));
+        peak = peak.max(used);
+        blocks.push(Block { instrs });
     }
     let n_regs = first_temp + u64::from(peak);
     if n_regs > MAX_REGS as u64 {

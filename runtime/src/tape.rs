@@ -19,10 +19,14 @@
 //!
 //! Speed: registers are `u16` and the register file is an array of [`MAX_REGS`] values, so
 //! every register index is in bounds by its type and the interpreter checks none; an
-//! instruction is 10 bytes; fused instructions (`(a·b)·c`, `a·b ± c`, `c − a·b`, `−(a·b)`,
-//! `(a ± b) ± c`)
-//! perform the same roundings as the separate ones, in the same order, so the tape still does
-//! exactly the generated code's operations with fewer dispatches.
+//! instruction is 12 bytes; fused instructions (`(a·b)·c`, `a·b ± c`, `c − a·b`, `−(a·b)`,
+//! `(a ± b) ± c`, `a·b ± c·d`) perform the same roundings as the separate ones, in the same
+//! order, so the tape still does exactly the generated code's operations with fewer
+//! dispatches. The interpreter dispatches once per run of instructions of one kind
+//! ([`Instr::kind`]) and runs the rest of the run in a loop of that kind's own; the tape
+//! compiler orders each block by dependency level and, within a level, by kind
+//! (`rail_codegen::tape_schedule`), so that runs are long: the car's forcing is 1687
+//! instructions in 170 runs (1154 in the order of the expressions).
 
 use std::sync::Mutex;
 
@@ -106,7 +110,7 @@ pub enum Instr {
 
 impl Instr {
     /// The register written, if any.
-    fn dst(&self) -> Option<Reg> {
+    pub fn dst(&self) -> Option<Reg> {
         use Instr::*;
         match *self {
             Add(d, ..) | Sub(d, ..) | Mul(d, ..) | Div(d, ..) | Powf(d, ..) | NegMul(d, ..) => Some(d),
@@ -131,8 +135,8 @@ impl Instr {
             Store { .. } => None,
         }
     }
-    /// The registers read (at most four).
-    fn reads(&self) -> [Option<Reg>; 4] {
+    /// The registers read (at most four), left to right.
+    pub fn reads(&self) -> [Option<Reg>; 4] {
         use Instr::*;
         match *self {
             MulMulAdd(_, a, b, c, d) | MulMulSub(_, a, b, c, d) => [Some(a), Some(b), Some(c), Some(d)],
@@ -163,6 +167,90 @@ impl Instr {
             | Heaviside(_, a)
             | Table(_, a, _) => [Some(a), None, None, None],
             Store { src, .. } => [Some(src), None, None, None],
+        }
+    }
+}
+
+impl Instr {
+    /// The same instruction with its registers renamed: `read` maps each one read, left to
+    /// right as [`Instr::reads`] lists them, then `write` the one written.
+    pub fn rename(self, write: impl FnOnce(Reg) -> Reg, mut read: impl FnMut(Reg) -> Reg) -> Instr {
+        let [a, b, c, e] = self.reads().map(|r| r.map_or(0, &mut read));
+        let d = self.dst().map_or(0, write);
+        use Instr::*;
+        match self {
+            Add(..) => Add(d, a, b),
+            Sub(..) => Sub(d, a, b),
+            Mul(..) => Mul(d, a, b),
+            Div(..) => Div(d, a, b),
+            Mul3(..) => Mul3(d, a, b, c),
+            MulAdd(..) => MulAdd(d, a, b, c),
+            MulSub(..) => MulSub(d, a, b, c),
+            SubMul(..) => SubMul(d, a, b, c),
+            NegMul(..) => NegMul(d, a, b),
+            MulMulAdd(..) => MulMulAdd(d, a, b, c, e),
+            MulMulSub(..) => MulMulSub(d, a, b, c, e),
+            AddAdd(..) => AddAdd(d, a, b, c),
+            AddSub(..) => AddSub(d, a, b, c),
+            SubAdd(..) => SubAdd(d, a, b, c),
+            SubSub(..) => SubSub(d, a, b, c),
+            Neg(..) => Neg(d, a),
+            Powi(_, _, k) => Powi(d, a, k),
+            Powf(..) => Powf(d, a, b),
+            Sqrt(..) => Sqrt(d, a),
+            Sin(..) => Sin(d, a),
+            Cos(..) => Cos(d, a),
+            Tan(..) => Tan(d, a),
+            Exp(..) => Exp(d, a),
+            Ln(..) => Ln(d, a),
+            Abs(..) => Abs(d, a),
+            Sign(..) => Sign(d, a),
+            Tanh(..) => Tanh(d, a),
+            Atan(..) => Atan(d, a),
+            Relu(..) => Relu(d, a),
+            Heaviside(..) => Heaviside(d, a),
+            Table(_, _, t) => Table(d, a, t),
+            Store { buf, idx, .. } => Store { buf, idx, src: a },
+        }
+    }
+
+    /// Which kind of instruction (variant) this is, numbered in declaration order: the
+    /// interpreter runs consecutive instructions of one kind in one loop.
+    pub fn kind(&self) -> u8 {
+        use Instr::*;
+        match self {
+            Add(..) => 0,
+            Sub(..) => 1,
+            Mul(..) => 2,
+            Div(..) => 3,
+            Mul3(..) => 4,
+            MulAdd(..) => 5,
+            MulSub(..) => 6,
+            SubMul(..) => 7,
+            NegMul(..) => 8,
+            MulMulAdd(..) => 9,
+            MulMulSub(..) => 10,
+            AddAdd(..) => 11,
+            AddSub(..) => 12,
+            SubAdd(..) => 13,
+            SubSub(..) => 14,
+            Neg(..) => 15,
+            Powi(..) => 16,
+            Powf(..) => 17,
+            Sqrt(..) => 18,
+            Sin(..) => 19,
+            Cos(..) => 20,
+            Tan(..) => 21,
+            Exp(..) => 22,
+            Ln(..) => 23,
+            Abs(..) => 24,
+            Sign(..) => 25,
+            Tanh(..) => 26,
+            Atan(..) => 27,
+            Relu(..) => 28,
+            Heaviside(..) => 29,
+            Table(..) => 30,
+            Store { .. } => 31,
         }
     }
 }
@@ -227,52 +315,6 @@ impl std::fmt::Display for TapeError {
     }
 }
 impl std::error::Error for TapeError {}
-
-/// The interpreter's `match` over one instruction: every arithmetic arm, written once, and the
-/// store arm given by the caller (into an output buffer in a block, into the cached registers in
-/// the prologue). A macro rather than a shared function: the hot loop must stay one `match`
-/// (a separate store test plus a shared function cost about 20 %, BENCHMARKS.md).
-macro_rules! eval_instr {
-    ($ins:expr, $regs:ident, $tables:ident, $store:pat => $store_body:expr) => {{
-        #[allow(unused_imports)]
-        use Instr::*;
-        let r = |i: Reg| usize::from(i);
-        match $ins {
-            Add(d, a, b) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)],
-            Sub(d, a, b) => $regs[r(d)] = $regs[r(a)] - $regs[r(b)],
-            Mul(d, a, b) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)],
-            Div(d, a, b) => $regs[r(d)] = $regs[r(a)] / $regs[r(b)],
-            Mul3(d, a, b, c) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] * $regs[r(c)],
-            MulAdd(d, a, b, c) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] + $regs[r(c)],
-            MulSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] - $regs[r(c)],
-            SubMul(d, a, b, c) => $regs[r(d)] = $regs[r(c)] - $regs[r(a)] * $regs[r(b)],
-            NegMul(d, a, b) => $regs[r(d)] = -($regs[r(a)] * $regs[r(b)]),
-            MulMulAdd(d, a, b, c, e) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] + $regs[r(c)] * $regs[r(e)],
-            MulMulSub(d, a, b, c, e) => $regs[r(d)] = $regs[r(a)] * $regs[r(b)] - $regs[r(c)] * $regs[r(e)],
-            AddAdd(d, a, b, c) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)] + $regs[r(c)],
-            AddSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] + $regs[r(b)] - $regs[r(c)],
-            SubAdd(d, a, b, c) => $regs[r(d)] = $regs[r(a)] - $regs[r(b)] + $regs[r(c)],
-            SubSub(d, a, b, c) => $regs[r(d)] = $regs[r(a)] - $regs[r(b)] - $regs[r(c)],
-            Neg(d, a) => $regs[r(d)] = -$regs[r(a)],
-            Powi(d, a, k) => $regs[r(d)] = $regs[r(a)].powi(i32::from(k)),
-            Powf(d, a, b) => $regs[r(d)] = $regs[r(a)].powf($regs[r(b)]),
-            Sqrt(d, a) => $regs[r(d)] = $regs[r(a)].sqrt(),
-            Sin(d, a) => $regs[r(d)] = $regs[r(a)].sin(),
-            Cos(d, a) => $regs[r(d)] = $regs[r(a)].cos(),
-            Tan(d, a) => $regs[r(d)] = $regs[r(a)].tan(),
-            Exp(d, a) => $regs[r(d)] = $regs[r(a)].exp(),
-            Ln(d, a) => $regs[r(d)] = $regs[r(a)].ln(),
-            Abs(d, a) => $regs[r(d)] = $regs[r(a)].abs(),
-            Sign(d, a) => $regs[r(d)] = elementary::sign($regs[r(a)]),
-            Tanh(d, a) => $regs[r(d)] = $regs[r(a)].tanh(),
-            Atan(d, a) => $regs[r(d)] = $regs[r(a)].atan(),
-            Relu(d, a) => $regs[r(d)] = elementary::relu($regs[r(a)]),
-            Heaviside(d, a) => $regs[r(d)] = elementary::heaviside($regs[r(a)]),
-            Table(d, a, t) => $regs[r(d)] = $tables[usize::from(t)].eval($regs[r(a)]),
-            $store => $store_body,
-        }
-    }};
-}
 
 impl Tape {
     // The layout as register numbers in `u64`, so that no sizes read from JSON overflow;
@@ -446,17 +488,12 @@ impl Tape {
         regs[np + 2 * n] = t;
     }
 
-    /// Runs one block. The interpreter loop: one `match` per instruction, no allocation.
+    /// Runs one block into zeroed output buffers.
     fn run(&self, block: &Block, regs: &mut [f64; MAX_REGS], bufs: &mut [&mut [f64]]) {
         for b in bufs.iter_mut() {
             b.fill(0.0);
         }
-        let tables = &self.tables;
-        for ins in &block.instrs {
-            // One `match` with every instruction (the hot loop): the arithmetic arms from
-            // `eval_instr!`, the store into the output buffers.
-            eval_instr!(*ins, regs, tables, Instr::Store { buf, idx, src } => bufs[buf as usize][usize::from(idx)] = regs[usize::from(src)]);
-        }
+        exec(&block.instrs, &self.tables, regs, |_, buf, idx, x| bufs[usize::from(buf)][usize::from(idx)] = x);
     }
 
     /// Loads the parameters and runs the prologue, which fills the prologue registers that the
@@ -465,11 +502,8 @@ impl Tape {
         let np = self.n_params as usize;
         regs[..np].copy_from_slice(params);
         let c0 = self.cached_reg(0) as usize;
-        let tables = &self.tables;
-        for ins in &self.prologue.instrs {
-            // The prologue's stores go to the cached registers, not to an output buffer.
-            eval_instr!(*ins, regs, tables, Instr::Store { idx, src, .. } => regs[c0 + usize::from(idx)] = regs[usize::from(src)]);
-        }
+        // The prologue's stores go to the cached registers, not to an output buffer.
+        exec(&self.prologue.instrs, &self.tables, regs, |regs, _, idx, x| regs[c0 + usize::from(idx)] = x);
     }
 
     /// M(q, t) into `m` (n × n row-major). `regs` from [`Tape::scratch`], prepared by
@@ -510,6 +544,79 @@ impl Tape {
         let np = self.n_params as usize;
         regs[..np].copy_from_slice(params);
         self.run(&self.dparam[p], regs, &mut [dm, db, dc]);
+    }
+}
+
+/// The interpreter: one `match` per run of instructions of one kind. Each arm does the first
+/// instruction, then every following instruction of its kind in a loop of its own, so a run
+/// costs one indirect jump and one mispredicted loop exit rather than one indirect jump per
+/// instruction (the tape compiler orders a block for long runs, `rail_codegen::tape_schedule`).
+/// `store(regs, buf, idx, value)` carries out a `Store`. No allocation; every register index is
+/// in bounds by its type.
+#[inline(always)]
+fn exec(
+    instrs: &[Instr],
+    tables: &[TapeTable],
+    regs: &mut [f64; MAX_REGS],
+    mut store: impl FnMut(&mut [f64; MAX_REGS], u8, u16, f64),
+) {
+    let r = usize::from;
+    let mut i = 0;
+    macro_rules! runs {
+        ($ins:expr; $($v:ident ( $($f:ident),* ) => $body:expr,)*) => {
+            match $ins {
+                $(Instr::$v($($f),*) => {
+                    $body;
+                    while let Some(&Instr::$v($($f),*)) = instrs.get(i) {
+                        $body;
+                        i += 1;
+                    }
+                })*
+                Instr::Store { buf, idx, src } => {
+                    store(regs, buf, idx, regs[r(src)]);
+                    while let Some(&Instr::Store { buf, idx, src }) = instrs.get(i) {
+                        store(regs, buf, idx, regs[r(src)]);
+                        i += 1;
+                    }
+                }
+            }
+        };
+    }
+    while let Some(&ins) = instrs.get(i) {
+        i += 1;
+        runs!(ins;
+            Add(d, a, b) => regs[r(d)] = regs[r(a)] + regs[r(b)],
+            Sub(d, a, b) => regs[r(d)] = regs[r(a)] - regs[r(b)],
+            Mul(d, a, b) => regs[r(d)] = regs[r(a)] * regs[r(b)],
+            Mul3(d, a, b, c) => regs[r(d)] = regs[r(a)] * regs[r(b)] * regs[r(c)],
+            MulAdd(d, a, b, c) => regs[r(d)] = regs[r(a)] * regs[r(b)] + regs[r(c)],
+            MulSub(d, a, b, c) => regs[r(d)] = regs[r(a)] * regs[r(b)] - regs[r(c)],
+            SubMul(d, a, b, c) => regs[r(d)] = regs[r(c)] - regs[r(a)] * regs[r(b)],
+            NegMul(d, a, b) => regs[r(d)] = -(regs[r(a)] * regs[r(b)]),
+            MulMulAdd(d, a, b, c, e) => regs[r(d)] = regs[r(a)] * regs[r(b)] + regs[r(c)] * regs[r(e)],
+            MulMulSub(d, a, b, c, e) => regs[r(d)] = regs[r(a)] * regs[r(b)] - regs[r(c)] * regs[r(e)],
+            AddAdd(d, a, b, c) => regs[r(d)] = regs[r(a)] + regs[r(b)] + regs[r(c)],
+            AddSub(d, a, b, c) => regs[r(d)] = regs[r(a)] + regs[r(b)] - regs[r(c)],
+            SubAdd(d, a, b, c) => regs[r(d)] = regs[r(a)] - regs[r(b)] + regs[r(c)],
+            SubSub(d, a, b, c) => regs[r(d)] = regs[r(a)] - regs[r(b)] - regs[r(c)],
+            Neg(d, a) => regs[r(d)] = -regs[r(a)],
+            Div(d, a, b) => regs[r(d)] = regs[r(a)] / regs[r(b)],
+            Powi(d, a, k) => regs[r(d)] = regs[r(a)].powi(i32::from(k)),
+            Powf(d, a, b) => regs[r(d)] = regs[r(a)].powf(regs[r(b)]),
+            Sqrt(d, a) => regs[r(d)] = regs[r(a)].sqrt(),
+            Sin(d, a) => regs[r(d)] = regs[r(a)].sin(),
+            Cos(d, a) => regs[r(d)] = regs[r(a)].cos(),
+            Tan(d, a) => regs[r(d)] = regs[r(a)].tan(),
+            Exp(d, a) => regs[r(d)] = regs[r(a)].exp(),
+            Ln(d, a) => regs[r(d)] = regs[r(a)].ln(),
+            Abs(d, a) => regs[r(d)] = regs[r(a)].abs(),
+            Sign(d, a) => regs[r(d)] = elementary::sign(regs[r(a)]),
+            Tanh(d, a) => regs[r(d)] = regs[r(a)].tanh(),
+            Atan(d, a) => regs[r(d)] = regs[r(a)].atan(),
+            Relu(d, a) => regs[r(d)] = elementary::relu(regs[r(a)]),
+            Heaviside(d, a) => regs[r(d)] = elementary::heaviside(regs[r(a)]),
+            Table(d, a, t) => regs[r(d)] = tables[usize::from(t)].eval(regs[r(a)]),
+        );
     }
 }
 
@@ -860,6 +967,34 @@ mod tests {
         }
         // The third operand is checked like the others: register 7 is not written.
         assert!(fused(MulAdd(6, 0, 1, 7)).check().unwrap_err().0.contains("forcing block, instruction 0"));
+    }
+
+    /// A run of one kind is one loop in the interpreter: each instruction of the run must see
+    /// the values the ones before it wrote, and the run must end where the kind changes, also
+    /// at the end of the block and into a run of stores.
+    #[test]
+    fn runs_of_one_kind_see_each_others_values() {
+        use Instr::*;
+        let tape = Tape {
+            n_regs: 9,
+            forcing: Block {
+                instrs: vec![
+                    Mul(6, 0, 2), // k q
+                    Mul(7, 6, 6), // (k q)²
+                    Mul(8, 7, 1), // (k q)² c
+                    Neg(6, 8),
+                    Neg(6, 6), // (k q)² c again
+                    Add(7, 6, 3),
+                    Store { buf: 0, idx: 0, src: 7 },
+                ],
+            },
+            ..oscillator()
+        };
+        let model = TapeModel::new(info(), tape).unwrap();
+        let mut h = [0.0];
+        model.forcing_into(0.0, &[0.75], &[-0.125], &mut h);
+        // k = 4, c = 0.5: (3)² · 0.5 − 0.125 = 4.375, exact.
+        assert_eq!(h[0], 4.375);
     }
 
     #[test]
