@@ -10,7 +10,7 @@
 //! a diagonal M the LU performs exactly the divisions, so the paths agree to the last bit.
 //! Inputs (track irregularities) enter through the time argument of the model's forcing.
 
-use crate::model::SecondOrder;
+use crate::model::{MassStructure, SecondOrder};
 
 /// The mass matrix was singular (or numerically so) at time `t`.
 #[derive(Clone, Debug, PartialEq)]
@@ -164,6 +164,10 @@ impl<M: SecondOrder> FirstOrder<M> {
                 scale,
             })?;
             self.factored = structure.is_constant();
+        }
+        // M checked above: a constant diagonal one may be divided by inside the model.
+        if structure == MassStructure::ConstantDiagonal && self.model.accelerations_into(t, q, qd, qdd) {
+            return Ok(());
         }
         self.model.forcing_into(t, q, qd, qdd);
         if structure.is_diagonal() {

@@ -115,6 +115,16 @@ pub trait SecondOrder: Model {
     fn mass_structure(&self) -> MassStructure {
         MassStructure::General
     }
+    /// For a model whose M is constant and diagonal ([`MassStructure::ConstantDiagonal`]):
+    /// writes the accelerations q̈ᵢ = hᵢ / mᵢᵢ into `qdd` in one pass and returns true — the
+    /// same divisions of the same values as `forcing_into` followed by dividing by
+    /// `mass_into`'s diagonal, bit for bit, without h stored and read back in between. The
+    /// default returns false (not provided; `qdd` untouched); generated models with such an M
+    /// provide it. The caller must have checked M's diagonal for zeros
+    /// ([`crate::first_order::FirstOrder`] does, once per parameter change).
+    fn accelerations_into(&self, _t: f64, _q: &[f64], _qd: &[f64], _qdd: &mut [f64]) -> bool {
+        false
+    }
 }
 
 /// Every output of a model at one point, for comparing backends (generated code, the tape,

@@ -165,3 +165,74 @@ fn generated_and_tape_report_the_declared_bounds() {
     // top_inverted's omega and the speed bounds of the bogie and the car at least.
     assert!(declared >= 3, "only {declared} declared bounds found in models/");
 }
+
+/// `accelerations_into` of generated code: provided exactly for the models whose M is constant
+/// and diagonal, and then bit for bit hᵢ / mᵢᵢ from `forcing_into` and `mass_into` (the same
+/// expressions and the same division), at random states and parameters. Models with any other
+/// M keep the trait's default (false) and leave the buffer alone.
+#[test]
+fn generated_accelerations_are_the_forcing_divided_by_the_diagonal() {
+    use rail_runtime::model::MassStructure;
+    let mut provided = 0;
+    for &name in rail_models::builtin_names() {
+        let mut model = rail_models::builtin(name).unwrap_or_else(|| panic!("{name} is not in rail-models"));
+        let n = model.n_coords();
+        let constant_diagonal = model.mass_structure() == MassStructure::ConstantDiagonal;
+        let mut rng = Rng(0xACC ^ name.len() as u64);
+        let defaults: Vec<f64> = (0..model.n_params()).map(|i| model.param(i)).collect();
+        let (mut m, mut h, mut a) = (vec![0.0; n * n], vec![0.0; n], vec![f64::NAN; n]);
+        for sample in 0..SAMPLES {
+            for (i, &p) in defaults.iter().enumerate() {
+                model.set_param(i, p * (1.0 + 0.2 * rng.sym()));
+            }
+            let q: Vec<f64> = (0..n).map(|_| 0.01 * rng.sym()).collect();
+            let qd: Vec<f64> = (0..n).map(|_| 0.1 * rng.sym()).collect();
+            let t = rng.next();
+            let given = model.accelerations_into(t, &q, &qd, &mut a);
+            assert_eq!(
+                given,
+                constant_diagonal,
+                "{name}: accelerations_into provided for {:?}",
+                model.mass_structure()
+            );
+            if !given {
+                assert!(a.iter().all(|x| x.is_nan()), "{name}: the default wrote into the buffer");
+                break;
+            }
+            model.mass_into(t, &q, &mut m);
+            model.forcing_into(t, &q, &qd, &mut h);
+            for i in 0..n {
+                let want = h[i] / m[i * (n + 1)];
+                assert_eq!(a[i].to_bits(), want.to_bits(), "{name} sample {sample}: q̈[{i}] {} vs h/m {want}", a[i]);
+            }
+        }
+        provided += usize::from(constant_diagonal);
+    }
+    // The wheelsets and the bogie have constant diagonal M (rigid bodies in body axes).
+    assert!(provided >= 3, "only {provided} models provide accelerations_into");
+}
+
+/// `FirstOrder` takes the accelerations from `accelerations_into` when the model gives them:
+/// the same state derivative, bit for bit, as the forcing divided by the diagonal of M.
+#[test]
+fn first_order_uses_the_generated_accelerations() {
+    use rail_runtime::first_order::FirstOrder;
+    let model = rail_models::bogie_two_axle::BogieTwoAxle::default();
+    let n = model.n_coords();
+    let q: Vec<f64> = (0..n).map(|i| 1e-3 * (i as f64 + 1.0)).collect();
+    let qd: Vec<f64> = (0..n).map(|i| -1e-2 * (i as f64 + 0.5)).collect();
+    let (mut m, mut h) = (vec![0.0; n * n], vec![0.0; n]);
+    model.mass_into(0.0, &q, &mut m);
+    model.forcing_into(0.0, &q, &qd, &mut h);
+    let x: Vec<f64> = q.iter().chain(&qd).copied().collect();
+    let mut xdot = vec![0.0; 2 * n];
+    let mut first_order = FirstOrder::new(model);
+    // Twice: the first call checks and keeps M, the second divides inside the model only.
+    for _ in 0..2 {
+        first_order.rhs_into(0.0, &x, &mut xdot).unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(&xdot[..n], &qd[..]);
+        for i in 0..n {
+            assert_eq!(xdot[n + i].to_bits(), (h[i] / m[i * (n + 1)]).to_bits(), "q̈[{i}]");
+        }
+    }
+}

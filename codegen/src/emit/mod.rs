@@ -411,20 +411,28 @@ impl Emitter<'_> {
 
     /// The statements of a kernel writing into the buffers named `bufs`.
     fn body(&self, k: &Kernel, bufs: &[Ident]) -> TokenStream {
+        let outputs: Vec<(u8, u32, &LExpr)> = k.lowered.outputs.iter().map(|o| (o.buf, o.idx, &o.value)).collect();
+        self.body_with(k, &k.reads, bufs, &outputs)
+    }
+
+    /// [`Emitter::body`] with other outputs `(buffer, index, value)` over `k`'s temporaries,
+    /// reading the input slots `reads`.
+    fn body_with(&self, k: &Kernel, reads: &[Slot], bufs: &[Ident], outputs: &[(u8, u32, &LExpr)]) -> TokenStream {
         let mut out = TokenStream::new();
-        if k.reads_any(|s| matches!(s, Slot::Param(_))) {
+        let reads_any = |f: fn(&Slot) -> bool| reads.iter().any(f);
+        if reads_any(|s| matches!(s, Slot::Param(_))) {
             out.extend(quote!(let p = &self.params;));
         }
         let cached = |e: &LExpr| uses_cached(e);
-        if k.lowered.temps.iter().any(cached) || k.lowered.outputs.iter().any(|o| cached(&o.value)) {
+        if k.lowered.temps.iter().any(cached) || outputs.iter().any(|o| cached(o.2)) {
             out.extend(quote!(let d = &self.prologue;));
         }
         // Slices of the exact lengths first: every constant index after them is checked at
         // compile time, not at each access.
-        if k.reads_any(|s| matches!(s, Slot::Q(_))) {
+        if reads_any(|s| matches!(s, Slot::Q(_))) {
             out.extend(quote!(let q = &q[..N_COORDS];));
         }
-        if k.reads_any(|s| matches!(s, Slot::Qd(_))) {
+        if reads_any(|s| matches!(s, Slot::Qd(_))) {
             out.extend(quote!(let qd = &qd[..N_COORDS];));
         }
         for (i, t) in k.lowered.temps.iter().enumerate() {
@@ -435,26 +443,71 @@ impl Emitter<'_> {
         // The output buffers likewise.
         let len = Literal::usize_unsuffixed(k.buf_len);
         for (b, buf) in bufs.iter().enumerate() {
-            if k.lowered.outputs.iter().any(|o| o.buf as usize == b) {
+            if outputs.iter().any(|o| o.0 as usize == b) {
                 out.extend(quote!(let #buf = &mut #buf[..#len];));
             }
         }
         let mut written = vec![0usize; bufs.len()];
-        for o in &k.lowered.outputs {
-            written[o.buf as usize] += 1;
+        for o in outputs {
+            written[o.0 as usize] += 1;
         }
         for (b, buf) in bufs.iter().enumerate() {
             if written[b] < k.buf_len {
                 out.extend(quote!(#buf.fill(0.0);));
             }
         }
-        for o in &k.lowered.outputs {
-            let buf = &bufs[o.buf as usize];
-            let idx = Literal::usize_unsuffixed(o.idx as usize);
-            let (v, _) = self.expr(&o.value);
+        for &(b, idx, value) in outputs {
+            let buf = &bufs[b as usize];
+            let idx = Literal::usize_unsuffixed(idx as usize);
+            let (v, _) = self.expr(value);
             out.extend(quote!(#buf[#idx] = #v;));
         }
         out
+    }
+
+    /// `accelerations_into` for a constant diagonal M with every diagonal entry an expression
+    /// without temporaries: the forcing kernel with output i replaced by hᵢ / mᵢᵢ (0 / mᵢᵢ
+    /// where hᵢ is zero), the same divisions `FirstOrder` does after `forcing_into`. Nothing
+    /// for any other M (the trait's default says not provided).
+    fn accelerations_fn(&self) -> TokenStream {
+        let k = self.kernels;
+        let n = k.n;
+        if k.mass_structure() != (true, true) || !k.mass.lowered.temps.is_empty() {
+            return TokenStream::new();
+        }
+        let mut diag: Vec<Option<&LExpr>> = vec![None; n];
+        for o in &k.mass.lowered.outputs {
+            diag[o.idx as usize / (n + 1)] = Some(&o.value);
+        }
+        let Some(diag) = diag.into_iter().collect::<Option<Vec<&LExpr>>>() else {
+            return TokenStream::new();
+        };
+        let mut h: Vec<Option<&LExpr>> = vec![None; n];
+        for o in &k.forcing.lowered.outputs {
+            h[o.idx as usize] = Some(&o.value);
+        }
+        let zero = LExpr::Num(0.0);
+        let quotients: Vec<LExpr> =
+            (0..n).map(|i| LExpr::Div(Box::new(h[i].unwrap_or(&zero).clone()), Box::new(diag[i].clone()))).collect();
+        let outputs: Vec<(u8, u32, &LExpr)> = quotients.iter().enumerate().map(|(i, e)| (0, i as u32, e)).collect();
+        let mut reads: Vec<Slot> = k.forcing.reads.iter().chain(&k.mass.reads).copied().collect();
+        reads.sort();
+        reads.dedup();
+        let body = self.body_with(&k.forcing, &reads, &[format_ident!("qdd")], &outputs);
+        let used = |f: fn(&Slot) -> bool, name: &str| {
+            if reads.iter().any(f) { format_ident!("{}", name) } else { format_ident!("_{}", name) }
+        };
+        let (t, q, qd) = (
+            used(|s| *s == Slot::Time, "t"),
+            used(|s| matches!(s, Slot::Q(_)), "q"),
+            used(|s| matches!(s, Slot::Qd(_)), "qd"),
+        );
+        quote! {
+            fn accelerations_into(&self, #t: f64, #q: &[f64], #qd: &[f64], qdd: &mut [f64]) -> bool {
+                #body
+                true
+            }
+        }
     }
 
     /// `name` for an argument the kernel reads, `_name` otherwise (so there are no warnings).
@@ -572,6 +625,7 @@ impl Emitter<'_> {
             self.arg(&k.forcing, "qd", |s| matches!(s, Slot::Qd(_))),
         );
         let forcing_body = self.body(&k.forcing, &[format_ident!("h")]);
+        let accelerations_fn = self.accelerations_fn();
         let lin_bufs = [format_ident!("m"), format_ident!("b"), format_ident!("c")];
         let linear_body = self.body(&k.linear, &lin_bufs);
         let dbufs = [format_ident!("dm"), format_ident!("db"), format_ident!("dc")];
@@ -827,6 +881,7 @@ impl Emitter<'_> {
                 fn mass_structure(&self) -> ::rail_runtime::model::MassStructure {
                     ::rail_runtime::model::MassStructure::#structure
                 }
+                #accelerations_fn
             }
 
             #lints

@@ -450,6 +450,23 @@ impl ::rail_runtime::SecondOrder for WheelsetSuspended {
     fn mass_structure(&self) -> ::rail_runtime::model::MassStructure {
         ::rail_runtime::model::MassStructure::ConstantDiagonal
     }
+    fn accelerations_into(
+        &self,
+        _t: f64,
+        q: &[f64],
+        qd: &[f64],
+        qdd: &mut [f64],
+    ) -> bool {
+        let p = &self.params;
+        let d = &self.prologue;
+        let q = &q[..N_COORDS];
+        let qd = &qd[..N_COORDS];
+        let qdd = &mut qdd[..2];
+        qdd[0] = (-(d[1] * (qd[Y] * d[0] - q[PSI])) - d[2] * q[Y]) / p.m;
+        qdd[1] = (-(d[3] * (p.d * qd[PSI] * d[0] + p.gamma * q[Y] / p.r0))
+            - d[4] * q[PSI] * d[5]) / p.J;
+        true
+    }
 }
 #[allow(
     dead_code,
