@@ -3,7 +3,9 @@
 //! interpreted tape (`rail_codegen::tape_model`), both through `rail_runtime`'s `FirstOrder`
 //! (M solved as its structure allows), and for the wheelset against a hand-written Rust
 //! right-hand side, called directly and through `FirstOrder` (with an LU of M, and with M
-//! claimed constant diagonal as the generated model reports it).
+//! claimed constant diagonal as the generated model reports it), and against the same
+//! generated wheelset compiled into this crate by `rail_model!` (`generated-in-crate`), as a
+//! user's crate compiles it.
 //!
 //! Run: `cargo bench -p rail-tests --bench rhs`. The numbers are recorded in BENCHMARKS.md.
 
@@ -21,6 +23,12 @@ fn state(n: usize) -> Vec<f64> {
     (0..2 * n)
         .map(|i| if i < n { 1e-3 * (1.0 + i as f64 * 0.37).sin() } else { 1e-2 * (0.5 + i as f64 * 0.61).cos() })
         .collect()
+}
+
+/// The wheelset generated into this crate by the proc macro, as a user's crate gets it (the
+/// models crate's copy sits behind a crate boundary that the hand-written code does not cross).
+mod local {
+    rail_macros::rail_model!("../models/wheelset_suspended.rail");
 }
 
 fn tape(name: &str) -> rail_runtime::tape::TapeModel {
@@ -152,6 +160,11 @@ fn bench_model<M: SecondOrder>(c: &mut Criterion, name: &str, generated: M) {
     group.bench_function("generated", |b| b.iter(|| g.rhs_into(0.0, black_box(&x), &mut xg).unwrap()));
     group.bench_function("tape", |b| b.iter(|| t.rhs_into(0.0, black_box(&x), &mut xt).unwrap()));
     if name == "wheelset_suspended" {
+        let mut l = FirstOrder::new(local::WheelsetSuspended::default());
+        let mut xl = vec![0.0; 4];
+        l.rhs_into(0.0, &x, &mut xl).unwrap();
+        assert_eq!(xl, xg, "the macro's model is the models crate's");
+        group.bench_function("generated-in-crate", |b| b.iter(|| l.rhs_into(0.0, black_box(&x), &mut xl).unwrap()));
         let xh: [f64; 4] = x.clone().try_into().unwrap();
         let mut dh = [0.0; 4];
         hand_rhs(&WHEELSET, &xh, &mut dh);
