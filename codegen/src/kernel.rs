@@ -182,9 +182,12 @@ impl KernelSet {
         hoister.hoist(&mut forcing);
         share_repeated(&mut mass.lowered);
         share_repeated(&mut forcing.lowered);
+        fold_negations(&mut mass.lowered);
+        fold_negations(&mut forcing.lowered);
         let lin = &eom.linear;
         let mut linear = build("linear", &[&lin.m, &lin.b, &lin.c], &params_only)?;
         share_repeated(&mut linear.lowered);
+        fold_negations(&mut linear.lowered);
         let mut dparam = Vec::with_capacity(np);
         for (p, [dm, db, dc]) in lin.dparam.iter().enumerate() {
             check_len(&format!("∂M/∂p{p}"), dm.len(), n * n)?;
@@ -192,6 +195,7 @@ impl KernelSet {
             check_len(&format!("∂C/∂p{p}"), dc.len(), n * n)?;
             let mut k = build("dparam", &[dm, db, dc], &params_only)?;
             share_repeated(&mut k.lowered);
+            fold_negations(&mut k.lowered);
             dparam.push(k);
         }
         Ok(KernelSet { n, n_params: np, mass, forcing, linear, dparam, prologue: hoister.prologue })
@@ -668,6 +672,154 @@ fn share_repeated(low: &mut Lowered) {
     low.temps = s.temps;
 }
 
+/// Folds negations into the operations that read them, as LLVM does for generated code and
+/// the interpreter cannot: `a + (−b)` → `a − b`, `(−a) + b` → `b − a`, `a − (−b)` → `a + b`,
+/// `(−a)·b` and `a·(−b)` → `−(a·b)`, `(−a)·(−b)` → `a·b`, the same for `/`, and `−(−a)` → `a`,
+/// where `−b` is a negation or a temporary defined as the negation of an input, number, prologue
+/// value or temporary (so no operation is repeated). Each rewrite is exact in IEEE arithmetic,
+/// signed zeros included (x − y is x + (−y) by definition; the rounding of · and / is symmetric
+/// in sign); `(−a) − b` → `−(a + b)` is not one (−0 − (−0) = +0 but −(−0 + +0) = −0) and is not
+/// done. Temporaries no longer read are removed, the others renumbered in order.
+fn fold_negations(low: &mut Lowered) {
+    let is_atom = |e: &LExpr| matches!(e, LExpr::Input(_) | LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_));
+    // The operand of each temporary defined as the negation of an atom (atoms only: inlining
+    // them repeats no operation).
+    let mut negated: Vec<Option<LExpr>> = Vec::with_capacity(low.temps.len());
+    let mut temps = std::mem::take(&mut low.temps);
+    for t in &mut temps {
+        let e = fold(std::mem::replace(t, LExpr::Num(0.0)), &negated);
+        negated.push(match &e {
+            LExpr::Neg(a) if is_atom(a) => Some((**a).clone()),
+            _ => None,
+        });
+        *t = e;
+    }
+    for o in &mut low.outputs {
+        o.value = fold(std::mem::replace(&mut o.value, LExpr::Num(0.0)), &negated);
+    }
+    // Drop the temporaries nothing reads any more (reads only go to earlier temporaries, so
+    // counting from the outputs backwards through the definitions finds every live one).
+    let mut reads = vec![0usize; temps.len()];
+    for o in &low.outputs {
+        count_temps(&o.value, &mut reads);
+    }
+    for k in (0..temps.len()).rev() {
+        if reads[k] > 0 {
+            count_temps(&temps[k], &mut reads);
+        }
+    }
+    let mut new_index = vec![usize::MAX; temps.len()];
+    let mut kept = Vec::with_capacity(temps.len());
+    for (k, t) in temps.into_iter().enumerate() {
+        if reads[k] > 0 {
+            new_index[k] = kept.len();
+            kept.push(renumber(t, &new_index));
+        }
+    }
+    for o in &mut low.outputs {
+        o.value = renumber(std::mem::replace(&mut o.value, LExpr::Num(0.0)), &new_index);
+    }
+    low.temps = kept;
+}
+
+/// `e` with [`fold_negations`]'s rewrites, bottom up; `negated[k]` is the operand of temporary
+/// k if it is the negation of an atom.
+fn fold(e: LExpr, negated: &[Option<LExpr>]) -> LExpr {
+    use LExpr::*;
+    // The operand of a negated value: `−x` or a temporary that is one.
+    let neg_of = |x: &LExpr| -> Option<LExpr> {
+        match x {
+            Neg(a) => Some((**a).clone()),
+            Temp(k) => negated.get(*k).cloned().flatten(),
+            _ => None,
+        }
+    };
+    let f = |x: Box<LExpr>| Box::new(fold(*x, negated));
+    match e {
+        Add(a, b) => {
+            let (a, b) = (f(a), f(b));
+            match (neg_of(&a), neg_of(&b)) {
+                (_, Some(nb)) => Sub(a, Box::new(nb)),
+                (Some(na), None) => Sub(b, Box::new(na)),
+                (None, None) => Add(a, b),
+            }
+        }
+        Sub(a, b) => {
+            let (a, b) = (f(a), f(b));
+            match neg_of(&b) {
+                Some(nb) => Add(a, Box::new(nb)),
+                None => Sub(a, b),
+            }
+        }
+        Mul(a, b) => sign_through(f(a), f(b), neg_of, Mul),
+        Div(a, b) => sign_through(f(a), f(b), neg_of, Div),
+        Neg(a) => {
+            let a = f(a);
+            match neg_of(&a) {
+                Some(na) => na,
+                None => Neg(a),
+            }
+        }
+        Powi(a, k) => Powi(f(a), k),
+        Powf(a, b) => Powf(f(a), f(b)),
+        Sqrt(a) => Sqrt(f(a)),
+        Call(func, a) => Call(func, f(a)),
+        Table(t, a) => Table(t, f(a)),
+        atom => atom,
+    }
+}
+
+/// `a op b` for `op` a product or quotient, with the signs of negated operands taken outside:
+/// `(−x) op y = −(x op y)`, `(−x) op (−y) = x op y`.
+fn sign_through(
+    a: Box<LExpr>,
+    b: Box<LExpr>,
+    neg_of: impl Fn(&LExpr) -> Option<LExpr>,
+    op: fn(Box<LExpr>, Box<LExpr>) -> LExpr,
+) -> LExpr {
+    match (neg_of(&a), neg_of(&b)) {
+        (Some(x), Some(y)) => op(Box::new(x), Box::new(y)),
+        (Some(x), None) => LExpr::Neg(Box::new(op(Box::new(x), b))),
+        (None, Some(y)) => LExpr::Neg(Box::new(op(a, Box::new(y)))),
+        (None, None) => op(a, b),
+    }
+}
+
+/// Adds one per read of temporary k in `e` to `reads[k]`.
+fn count_temps(e: &LExpr, reads: &mut [usize]) {
+    match e {
+        LExpr::Temp(k) => reads[*k] += 1,
+        LExpr::Input(_) | LExpr::Num(_) | LExpr::Cached(_) => {}
+        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+            count_temps(a, reads);
+            count_temps(b, reads);
+        }
+        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
+            count_temps(a, reads)
+        }
+    }
+}
+
+/// `e` with temporary k read as temporary `new_index[k]`.
+fn renumber(e: LExpr, new_index: &[usize]) -> LExpr {
+    use LExpr::*;
+    let r = |x: Box<LExpr>| Box::new(renumber(*x, new_index));
+    match e {
+        Temp(k) => Temp(new_index[k]),
+        Add(a, b) => Add(r(a), r(b)),
+        Sub(a, b) => Sub(r(a), r(b)),
+        Mul(a, b) => Mul(r(a), r(b)),
+        Div(a, b) => Div(r(a), r(b)),
+        Powf(a, b) => Powf(r(a), r(b)),
+        Neg(a) => Neg(r(a)),
+        Powi(a, k) => Powi(r(a), k),
+        Sqrt(a) => Sqrt(r(a)),
+        Call(func, a) => Call(func, r(a)),
+        Table(t, a) => Table(t, r(a)),
+        atom => atom,
+    }
+}
+
 /// The input slots `e` reads.
 fn collect_inputs(e: &LExpr, out: &mut Vec<Slot>) {
     match e {
@@ -787,6 +939,78 @@ mod tests {
             let (before, after) = (op_count(&plain.forcing.lowered), op_count(&shared.forcing.lowered));
             println!("{name}: forcing {before} -> {after} operations");
             assert!(after < before, "{name}: nothing shared in the forcing");
+        }
+    }
+
+    /// Negations folded into their readers give the same bits on every combination of signed
+    /// zeros, infinities, a subnormal and rounding values, and the temporary that only held a
+    /// negation goes.
+    #[test]
+    fn folding_negations_changes_no_bit() {
+        use LExpr::*;
+        let b = Box::new;
+        let (p0, p1, q0) = (|| b(Input(Slot::Param(0))), || b(Input(Slot::Param(1))), || b(Input(Slot::Q(0))));
+        let t = || b(Temp(0));
+        let outputs = [
+            Add(p0(), t()),
+            Add(t(), p1()),
+            Add(t(), t()),
+            Sub(p0(), t()),
+            Sub(t(), p1()),
+            Mul(t(), p1()),
+            Mul(p0(), t()),
+            Mul(t(), t()),
+            Div(p0(), t()),
+            Div(t(), p1()),
+            Neg(t()),
+            Add(p1(), b(Neg(b(Mul(p0(), q0()))))),
+            Sub(p0(), b(Neg(b(Neg(q0()))))),
+        ];
+        let before = Lowered {
+            temps: vec![Neg(q0())],
+            outputs: outputs
+                .into_iter()
+                .enumerate()
+                .map(|(i, value)| Output { buf: 0, idx: i as u32, expr: ExprId(0), value })
+                .collect(),
+        };
+        let mut after = before.clone();
+        fold_negations(&mut after);
+        let text = format!("{:?}", after.outputs.iter().map(|o| &o.value).collect::<Vec<_>>());
+        // Only (−q) + (−q) → (−q) − q and (−q) − p1 still read the negation; without them the
+        // temporary goes.
+        let reading: Vec<u32> =
+            after.outputs.iter().filter(|o| format!("{:?}", o.value).contains("Temp")).map(|o| o.idx).collect();
+        assert_eq!(reading, [2, 4], "{text}");
+        let mut only_foldable = before.clone();
+        only_foldable.outputs.retain(|o| o.idx != 2 && o.idx != 4);
+        fold_negations(&mut only_foldable);
+        assert!(only_foldable.temps.is_empty(), "{:?}", only_foldable.temps);
+        // p1 + (−(p0·q0)) → p1 − p0·q0; p0 − (−(−q0)) → p0 − q0.
+        assert!(matches!(&after.outputs[11].value, Sub(_, m) if matches!(**m, Mul(..))), "{text}");
+        assert!(matches!(&after.outputs[12].value, Sub(_, q) if **q == Input(Slot::Q(0))), "{text}");
+        let values = [0.0, -0.0, 1.0, -1.0, 1.0 / 3.0, -2.0 / 7.0, f64::INFINITY, f64::NEG_INFINITY, 5e-324, 1e308];
+        let arena = Arena::new();
+        for &x in &values {
+            for &y in &values {
+                for &z in &values {
+                    let input = |s: Slot| match s {
+                        Slot::Param(0) => x,
+                        Slot::Param(_) => y,
+                        _ => z,
+                    };
+                    let (u, v) = (eval_lowered(&before, &arena, &input), eval_lowered(&after, &arena, &input));
+                    for (a, c) in u.iter().zip(&v) {
+                        assert!(
+                            a.2.to_bits() == c.2.to_bits() || (a.2.is_nan() && c.2.is_nan()),
+                            "output {} at ({x}, {y}, {z}): {} vs {}",
+                            a.1,
+                            a.2,
+                            c.2
+                        );
+                    }
+                }
+            }
         }
     }
 

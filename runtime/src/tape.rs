@@ -561,29 +561,29 @@ fn exec(
     mut store: impl FnMut(&mut [f64; MAX_REGS], u8, u16, f64),
 ) {
     let r = usize::from;
-    let mut i = 0;
+    let mut rest = instrs;
     macro_rules! runs {
         ($ins:expr; $($v:ident ( $($f:ident),* ) => $body:expr,)*) => {
             match $ins {
                 $(Instr::$v($($f),*) => {
                     $body;
-                    while let Some(&Instr::$v($($f),*)) = instrs.get(i) {
+                    while let &[Instr::$v($($f),*), ref tail @ ..] = rest {
                         $body;
-                        i += 1;
+                        rest = tail;
                     }
                 })*
                 Instr::Store { buf, idx, src } => {
                     store(regs, buf, idx, regs[r(src)]);
-                    while let Some(&Instr::Store { buf, idx, src }) = instrs.get(i) {
+                    while let &[Instr::Store { buf, idx, src }, ref tail @ ..] = rest {
                         store(regs, buf, idx, regs[r(src)]);
-                        i += 1;
+                        rest = tail;
                     }
                 }
             }
         };
     }
-    while let Some(&ins) = instrs.get(i) {
-        i += 1;
+    while let &[ins, ref tail @ ..] = rest {
+        rest = tail;
         runs!(ins;
             Add(d, a, b) => regs[r(d)] = regs[r(a)] + regs[r(b)],
             Sub(d, a, b) => regs[r(d)] = regs[r(a)] - regs[r(b)],
