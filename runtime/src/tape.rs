@@ -490,8 +490,16 @@ impl Tape {
 
     /// Runs one block into zeroed output buffers.
     fn run(&self, block: &Block, regs: &mut [f64; MAX_REGS], bufs: &mut [&mut [f64]]) {
-        for b in bufs.iter_mut() {
-            b.fill(0.0);
+        self.run_into(block, regs, bufs, true);
+    }
+
+    /// Runs one block; the output buffers are zeroed first if `zero` (needed unless the block
+    /// stores every entry, [`stores_every_entry`]).
+    fn run_into(&self, block: &Block, regs: &mut [f64; MAX_REGS], bufs: &mut [&mut [f64]], zero: bool) {
+        if zero {
+            for b in bufs.iter_mut() {
+                b.fill(0.0);
+            }
         }
         exec(&block.instrs, &self.tables, regs, |_, buf, idx, x| bufs[usize::from(buf)][usize::from(idx)] = x);
     }
@@ -680,6 +688,22 @@ pub struct TapeModel {
     /// The register file, its prologue values for `params` (kept so by every change).
     regs: Mutex<Registers>,
     mass_structure: MassStructure,
+    /// Whether the mass and the forcing block store every entry of their output, so that
+    /// the buffer needs no zeroing before (the forcing nearly always: every hᵢ is nonzero).
+    dense: [bool; 2],
+}
+
+/// Whether `block` stores every entry of its `n_bufs` output buffers of length `len`.
+fn stores_every_entry(block: &Block, n_bufs: usize, len: usize) -> bool {
+    let mut stored = vec![false; n_bufs * len];
+    for ins in &block.instrs {
+        if let Instr::Store { buf, idx, .. } = *ins
+            && let Some(s) = stored.get_mut(usize::from(buf) * len + usize::from(idx))
+        {
+            *s = true;
+        }
+    }
+    stored.iter().all(|&s| s)
 }
 
 impl Clone for TapeModel {
@@ -692,6 +716,7 @@ impl Clone for TapeModel {
             params: self.params.clone(),
             regs: Mutex::new(regs),
             mass_structure: self.mass_structure,
+            dense: self.dense,
         }
     }
 }
@@ -716,7 +741,9 @@ impl TapeModel {
         let mut regs = tape.scratch();
         tape.run_prologue(&mut regs, &params);
         let mass_structure = tape.mass_structure();
-        Ok(TapeModel { info, tape, params, regs: Mutex::new(regs), mass_structure })
+        let n = tape.n_coords as usize;
+        let dense = [stores_every_entry(&tape.mass, 1, n * n), stores_every_entry(&tape.forcing, 1, n)];
+        Ok(TapeModel { info, tape, params, regs: Mutex::new(regs), mass_structure, dense })
     }
     pub fn info(&self) -> &ModelInfo {
         &self.info
@@ -780,13 +807,13 @@ impl SecondOrder for TapeModel {
         let mut guard = self.regs();
         let regs = &mut **guard;
         self.tape.load_state(regs, q, None, t);
-        self.tape.run(&self.tape.mass, regs, &mut [m]);
+        self.tape.run_into(&self.tape.mass, regs, &mut [m], !self.dense[0]);
     }
     fn forcing_into(&self, t: f64, q: &[f64], qd: &[f64], h: &mut [f64]) {
         let mut guard = self.regs();
         let regs = &mut **guard;
         self.tape.load_state(regs, q, Some(qd), t);
-        self.tape.run(&self.tape.forcing, regs, &mut [h]);
+        self.tape.run_into(&self.tape.forcing, regs, &mut [h], !self.dense[1]);
     }
     fn mass_structure(&self) -> MassStructure {
         self.mass_structure
@@ -995,6 +1022,22 @@ mod tests {
         model.forcing_into(0.0, &[0.75], &[-0.125], &mut h);
         // k = 4, c = 0.5: (3)² · 0.5 − 0.125 = 4.375, exact.
         assert_eq!(h[0], 4.375);
+    }
+
+    /// Output entries a block does not store are zero, also when the buffer held something
+    /// before; a block that stores every entry overwrites it without the zeroing.
+    #[test]
+    fn entries_not_stored_are_zero() {
+        let sparse = Tape { forcing: Block::default(), ..oscillator() };
+        let model = TapeModel::new(info(), sparse).unwrap();
+        assert_eq!(model.dense, [true, false]);
+        let mut h = [f64::NAN];
+        model.forcing_into(0.0, &[1.0], &[1.0], &mut h);
+        assert_eq!(h[0].to_bits(), 0.0f64.to_bits());
+        let dense = TapeModel::new(info(), oscillator()).unwrap();
+        assert_eq!(dense.dense, [true, true]);
+        dense.forcing_into(0.0, &[2.0], &[-1.0], &mut h);
+        assert_eq!(h[0], -8.0 + 0.5);
     }
 
     #[test]
