@@ -61,6 +61,23 @@ pub enum LExpr {
     Table(TableId, Box<LExpr>),
 }
 
+impl LExpr {
+    /// Calls `f` on every leaf of `self` (input, number, temporary, prologue value), left to
+    /// right.
+    pub fn for_each_leaf(&self, f: &mut impl FnMut(&LExpr)) {
+        match self {
+            LExpr::Input(_) | LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_) => f(self),
+            LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
+                a.for_each_leaf(f);
+                b.for_each_leaf(f);
+            }
+            LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
+                a.for_each_leaf(f)
+            }
+        }
+    }
+}
+
 /// One output entry: `buffers[buf][idx] = value`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Output {
@@ -787,17 +804,11 @@ fn sign_through(
 
 /// Adds one per read of temporary k in `e` to `reads[k]`.
 fn count_temps(e: &LExpr, reads: &mut [usize]) {
-    match e {
-        LExpr::Temp(k) => reads[*k] += 1,
-        LExpr::Input(_) | LExpr::Num(_) | LExpr::Cached(_) => {}
-        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
-            count_temps(a, reads);
-            count_temps(b, reads);
+    e.for_each_leaf(&mut |leaf| {
+        if let LExpr::Temp(k) = leaf {
+            reads[*k] += 1;
         }
-        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
-            count_temps(a, reads)
-        }
-    }
+    });
 }
 
 /// `e` with temporary k read as temporary `new_index[k]`.
@@ -822,17 +833,11 @@ fn renumber(e: LExpr, new_index: &[usize]) -> LExpr {
 
 /// The input slots `e` reads.
 fn collect_inputs(e: &LExpr, out: &mut Vec<Slot>) {
-    match e {
-        LExpr::Input(s) => out.push(*s),
-        LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_) => {}
-        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
-            collect_inputs(a, out);
-            collect_inputs(b, out);
+    e.for_each_leaf(&mut |leaf| {
+        if let LExpr::Input(s) = leaf {
+            out.push(*s);
         }
-        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
-            collect_inputs(a, out)
-        }
-    }
+    });
 }
 
 #[cfg(test)]

@@ -260,17 +260,11 @@ struct Flattener<'a> {
 }
 
 fn count_temp_uses(e: &LExpr, uses: &mut [u32]) {
-    match e {
-        LExpr::Temp(k) => uses[*k] += 1,
-        LExpr::Input(_) | LExpr::Num(_) | LExpr::Cached(_) => {}
-        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
-            count_temp_uses(a, uses);
-            count_temp_uses(b, uses);
+    e.for_each_leaf(&mut |leaf| {
+        if let LExpr::Temp(k) = leaf {
+            uses[*k] += 1;
         }
-        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => {
-            count_temp_uses(a, uses)
-        }
-    }
+    });
 }
 
 impl Flattener<'_> {

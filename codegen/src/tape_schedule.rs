@@ -47,21 +47,18 @@ pub fn schedule(instrs: &[Instr], first_temp: Reg) -> (Vec<Instr>, u32) {
                 .filter(|&k| counts[usize::from(k)] > 0 && here.contains(&k) && Some(k) != carry)
                 .max_by_key(|&k| (counts[usize::from(k)], std::cmp::Reverse(k)));
         }
+        // The previous level's last kind first, the bridge last, the others between.
+        let rank = |k: u8| {
+            if Some(k) == carry {
+                0
+            } else if Some(k) == bridge {
+                2
+            } else {
+                1
+            }
+        };
         let group = &mut by_level[l];
-        group.sort_by_key(|&i| {
-            let k = instrs[i].kind();
-            (
-                if Some(k) == carry {
-                    0
-                } else if Some(k) == bridge {
-                    2
-                } else {
-                    1
-                },
-                k,
-                i,
-            )
-        });
+        group.sort_by_key(|&i| (rank(instrs[i].kind()), instrs[i].kind(), i));
         carry = group.last().map(|&i| instrs[i].kind());
         order.extend(group.iter().copied());
     }
@@ -114,8 +111,14 @@ fn allocate(instrs: &[Instr], producers: &[[Option<usize>; 4]], order: &[usize],
     let mut out = Vec::with_capacity(n);
     for (pos, &i) in order.iter().enumerate() {
         let p = producers[i];
-        let renamed: Vec<Reg> =
-            p.iter().zip(instrs[i].reads()).filter_map(|(p, r)| r.map(|r| p.map_or(r, |p| reg_of[p]))).collect();
+        // The registers read (slots in `Instr::reads` order, the empty ones last), renamed: a
+        // temporary's to where its value now is.
+        let mut renamed = [0 as Reg; 4];
+        for (slot, r) in instrs[i].reads().into_iter().enumerate() {
+            if let Some(r) = r {
+                renamed[slot] = p[slot].map_or(r, |q| reg_of[q]);
+            }
+        }
         let mut reads = renamed.into_iter();
         let mut freed: [Option<usize>; 4] = [None; 4];
         for (slot, &q) in p.iter().enumerate() {

@@ -135,7 +135,7 @@ impl Instr {
             Store { .. } => None,
         }
     }
-    /// The registers read (at most four), left to right.
+    /// The registers read (at most four), left to right, the empty slots last.
     pub fn reads(&self) -> [Option<Reg>; 4] {
         use Instr::*;
         match *self {

@@ -222,26 +222,16 @@ fn float_typed(v: f64) -> TokenStream {
 
 /// `e` reads a parameter.
 fn reads_param(e: &LExpr) -> bool {
-    match e {
-        LExpr::Input(s) => matches!(s, Slot::Param(_)),
-        LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_) => false,
-        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
-            reads_param(a) || reads_param(b)
-        }
-        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => reads_param(a),
-    }
+    let mut found = false;
+    e.for_each_leaf(&mut |leaf| found |= matches!(leaf, LExpr::Input(Slot::Param(_))));
+    found
 }
 
 /// `e` reads a prologue value.
 fn uses_cached(e: &LExpr) -> bool {
-    match e {
-        LExpr::Cached(_) => true,
-        LExpr::Input(_) | LExpr::Num(_) | LExpr::Temp(_) => false,
-        LExpr::Add(a, b) | LExpr::Sub(a, b) | LExpr::Mul(a, b) | LExpr::Div(a, b) | LExpr::Powf(a, b) => {
-            uses_cached(a) || uses_cached(b)
-        }
-        LExpr::Neg(a) | LExpr::Powi(a, _) | LExpr::Sqrt(a) | LExpr::Call(_, a) | LExpr::Table(_, a) => uses_cached(a),
-    }
+    let mut found = false;
+    e.for_each_leaf(&mut |leaf| found |= matches!(leaf, LExpr::Cached(_)));
+    found
 }
 
 /// Precedence of a printed expression: how tightly it binds.
