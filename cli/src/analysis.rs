@@ -101,6 +101,9 @@ impl SecondOrder for AnyModel {
     fn mass_structure(&self) -> MassStructure {
         forward!(self, m => m.mass_structure())
     }
+    fn accelerations_into(&self, t: f64, q: &[f64], qd: &[f64], qdd: &mut [f64]) -> bool {
+        forward!(self, m => m.accelerations_into(t, q, qd, qdd))
+    }
 }
 
 impl Linear for AnyModel {

@@ -87,7 +87,9 @@ pub struct Output {
     pub value: LExpr,
 }
 
-/// A kernel after lowering: temporaries in evaluation order, then the output stores.
+/// A kernel after lowering: temporaries in evaluation order, then the output stores. No
+/// temporary is a bare input, number, prologue value or temporary ([`fold_negations`] inlines
+/// them; the tape compiler relies on it).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Lowered {
     pub temps: Vec<LExpr>,
@@ -693,26 +695,34 @@ fn share_repeated(low: &mut Lowered) {
 /// the interpreter cannot: `a + (−b)` → `a − b`, `(−a) + b` → `b − a`, `a − (−b)` → `a + b`,
 /// `(−a)·b` and `a·(−b)` → `−(a·b)`, `(−a)·(−b)` → `a·b`, the same for `/`, and `−(−a)` → `a`,
 /// where `−b` is a negation or a temporary defined as the negation of an input, number, prologue
-/// value or temporary (so no operation is repeated). Each rewrite is exact in IEEE arithmetic,
-/// signed zeros included (x − y is x + (−y) by definition; the rounding of · and / is symmetric
-/// in sign); `(−a) − b` → `−(a + b)` is not one (−0 − (−0) = +0 but −(−0 + +0) = −0) and is not
-/// done. Temporaries no longer read are removed, the others renumbered in order.
+/// value or temporary (an atom: inlining it repeats no arithmetic; a negated temporary read by
+/// several products or quotients becomes a negation of each, which the tape fuses into the
+/// product). Each rewrite is exact in IEEE arithmetic, signed zeros included (x − y is
+/// x + (−y) by definition; the rounding of · and / is symmetric in sign); `(−a) − b` →
+/// `−(a + b)` is not one (−0 − (−0) = +0 but −(−0 + +0) = −0) and is not done. A temporary
+/// that folds to an atom itself (`t1 = −t0` with `t0 = −x`) is replaced by the atom where it is
+/// read, so that no temporary is a bare atom (the tape compiler gives a temporary the
+/// register of the value it holds, and an atom's register is not its own). Temporaries no
+/// longer read are removed, the others renumbered in order.
 fn fold_negations(low: &mut Lowered) {
     let is_atom = |e: &LExpr| matches!(e, LExpr::Input(_) | LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_));
     // The operand of each temporary defined as the negation of an atom (atoms only: inlining
     // them repeats no operation).
     let mut negated: Vec<Option<LExpr>> = Vec::with_capacity(low.temps.len());
+    // The atom each temporary that folded to an atom stands for.
+    let mut alias: Vec<Option<LExpr>> = Vec::with_capacity(low.temps.len());
     let mut temps = std::mem::take(&mut low.temps);
     for t in &mut temps {
-        let e = fold(std::mem::replace(t, LExpr::Num(0.0)), &negated);
+        let e = fold(std::mem::replace(t, LExpr::Num(0.0)), &negated, &alias);
         negated.push(match &e {
             LExpr::Neg(a) if is_atom(a) => Some((**a).clone()),
             _ => None,
         });
+        alias.push(is_atom(&e).then(|| e.clone()));
         *t = e;
     }
     for o in &mut low.outputs {
-        o.value = fold(std::mem::replace(&mut o.value, LExpr::Num(0.0)), &negated);
+        o.value = fold(std::mem::replace(&mut o.value, LExpr::Num(0.0)), &negated, &alias);
     }
     // Drop the temporaries nothing reads any more (reads only go to earlier temporaries, so
     // counting from the outputs backwards through the definitions finds every live one).
@@ -740,8 +750,8 @@ fn fold_negations(low: &mut Lowered) {
 }
 
 /// `e` with [`fold_negations`]'s rewrites, bottom up; `negated[k]` is the operand of temporary
-/// k if it is the negation of an atom.
-fn fold(e: LExpr, negated: &[Option<LExpr>]) -> LExpr {
+/// k if it is the negation of an atom, `alias[k]` the atom temporary k is, if it is one.
+fn fold(e: LExpr, negated: &[Option<LExpr>], alias: &[Option<LExpr>]) -> LExpr {
     use LExpr::*;
     // The operand of a negated value: `−x` or a temporary that is one.
     let neg_of = |x: &LExpr| -> Option<LExpr> {
@@ -751,8 +761,9 @@ fn fold(e: LExpr, negated: &[Option<LExpr>]) -> LExpr {
             _ => None,
         }
     };
-    let f = |x: Box<LExpr>| Box::new(fold(*x, negated));
+    let f = |x: Box<LExpr>| Box::new(fold(*x, negated, alias));
     match e {
+        Temp(k) => alias.get(k).cloned().flatten().unwrap_or(Temp(k)),
         Add(a, b) => {
             let (a, b) = (f(a), f(b));
             match (neg_of(&a), neg_of(&b)) {
@@ -1015,6 +1026,58 @@ mod tests {
                         );
                     }
                 }
+            }
+        }
+    }
+
+    /// A temporary that folds to an atom (`t1 = −t0`, `t0 = −q`) is read as the atom, so no
+    /// temporary is a bare atom after folding (the tape compiler would alias the atom's
+    /// register); on every bundled model's kernels too.
+    #[test]
+    fn no_temporary_folds_to_a_bare_atom() {
+        use LExpr::*;
+        let b = Box::new;
+        let q = || b(Input(Slot::Q(0)));
+        let before = Lowered {
+            temps: vec![Neg(q()), Neg(b(Temp(0)))],
+            outputs: vec![Output {
+                buf: 0,
+                idx: 0,
+                expr: ExprId(0),
+                value: Add(b(Mul(b(Temp(1)), b(Temp(1)))), b(Add(b(Temp(0)), b(Temp(0))))),
+            }],
+        };
+        let mut after = before.clone();
+        fold_negations(&mut after);
+        let atom = |e: &LExpr| matches!(e, Input(_) | Num(_) | Temp(_) | Cached(_));
+        assert_eq!(after.temps, vec![Neg(q())]);
+        // t1·t1 + (t0 + t0) → q·q + (t0 − q).
+        assert_eq!(
+            after.outputs[0].value,
+            Add(b(Mul(q(), q())), b(Sub(b(Temp(0)), q()))),
+            "{:?}",
+            after.outputs[0].value
+        );
+        let arena = Arena::new();
+        for x in [3.0, -0.0, 0.0, 1.0 / 3.0] {
+            let input = |_: Slot| x;
+            let (u, v) = (eval_lowered(&before, &arena, &input), eval_lowered(&after, &arena, &input));
+            assert_eq!(u[0].2.to_bits(), v[0].2.to_bits(), "q = {x}");
+        }
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
+        let mut paths: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "rail"))
+            .collect();
+        paths.sort();
+        assert!(paths.len() >= 3, "{paths:?}");
+        for path in paths {
+            let model = rail_dsl::load(&path).unwrap().model;
+            let eom = crate::mechanics::derive(&model, &crate::mechanics::DeriveOptions::default()).unwrap();
+            let ks = KernelSet::new(&eom).unwrap();
+            for k in ks.all() {
+                assert!(!k.lowered.temps.iter().any(atom), "{}: kernel {} has a bare atom", path.display(), k.name);
             }
         }
     }

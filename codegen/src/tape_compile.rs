@@ -102,6 +102,8 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Result<Tape, String> {
     let layout = Layout { n_params, n_coords, first_cached: first_cached as u32, first_temp: first_temp as u32 };
     let mut blocks = Vec::new();
     let mut peak = 0u32;
+    // The flattener's register count, before the schedule allocates again.
+    let mut flat_peak = 0u32;
     let new_flattener = |temps: usize| Flattener {
         layout,
         consts: &consts,
@@ -137,15 +139,19 @@ pub fn compile(kernels: &KernelSet, arena: &Arena) -> Result<Tape, String> {
             f.instrs.push(Instr::Store { buf: o.buf, idx: o.idx as u16, src: r.reg });
             f.release(r);
         }
-        // Reordered for long runs of one kind; the registers allocated again.
+        // The flattener's own registers must fit (past the last one `reg` aliases them, and the
+        // schedule would read the aliased code); then reordered for long runs of one kind, the
+        // registers allocated again.
+        flat_peak = flat_peak.max(f.next);
         let (instrs, used) = crate::tape_schedule::schedule(&f.instrs, reg(layout.first_temp));
         peak = peak.max(used);
         blocks.push(Block { instrs });
     }
-    let n_regs = first_temp + u64::from(peak);
-    if n_regs > MAX_REGS as u64 {
-        return Err(too_big(format!("{n_regs} registers needed, at most {MAX_REGS}")));
+    let needed = first_temp + u64::from(peak.max(flat_peak));
+    if needed > MAX_REGS as u64 {
+        return Err(too_big(format!("{needed} registers needed, at most {MAX_REGS}")));
     }
+    let n_regs = first_temp + u64::from(peak);
     let mut blocks = blocks.into_iter();
     let prologue = blocks.next().unwrap_or_default();
     let mass = blocks.next().unwrap_or_default();
@@ -280,7 +286,8 @@ impl Flattener<'_> {
     fn release(&mut self, v: Val) {
         if let Some(k) = v.temp {
             self.temp_uses[k] -= 1;
-            if self.temp_uses[k] == 0 {
+            // (Only a scratch register is the temporary's own: never an input's.)
+            if self.temp_uses[k] == 0 && v.scratch {
                 self.free.push(v.reg);
             }
         } else if v.scratch {

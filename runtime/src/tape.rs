@@ -25,8 +25,8 @@
 //! dispatches. The interpreter dispatches once per run of instructions of one kind
 //! ([`Instr::kind`]) and runs the rest of the run in a loop of that kind's own; the tape
 //! compiler orders each block by dependency level and, within a level, by kind
-//! (`rail_codegen::tape_schedule`), so that runs are long: the car's forcing is 1687
-//! instructions in 170 runs (1154 in the order of the expressions).
+//! (`rail_codegen::tape_schedule`), so that runs are long: the car's forcing is 1608
+//! instructions in 162 runs (1154 in the order of the expressions).
 
 use std::sync::Mutex;
 
@@ -256,7 +256,8 @@ impl Instr {
 }
 
 /// The instructions of one kernel (mass, forcing, linear, or one parameter derivative).
-/// Output buffers are zeroed before the block runs; the block stores the nonzero entries.
+/// The block stores the nonzero entries; the entries it does not store are zero after it runs
+/// (the buffers are zeroed first unless the block stores every entry).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Block {
     pub instrs: Vec<Instr>,
