@@ -121,26 +121,13 @@ pub fn parameter_values(
 /// uses, so that a broken condition on `b = 2*a` names `--set a=..`. Declaration order, no
 /// repeats.
 fn override_roots(model: &rail_dsl::ir::Model, given: &[Option<f64>]) -> Vec<Vec<rail_dsl::ir::ParamId>> {
-    use rail_dsl::ir::{Expr, ParamId};
-    fn uses(e: &Expr, out: &mut Vec<ParamId>) {
-        match e {
-            Expr::Param(p) => out.push(*p),
-            Expr::Num(_) | Expr::Const(_) | Expr::Coord(_) | Expr::Cyclic(_) | Expr::Time => {}
-            Expr::Neg(a) | Expr::Call(_, a) => uses(a, out),
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) | Expr::Pow(a, b) => {
-                uses(a, out);
-                uses(b, out);
-            }
-        }
-    }
+    use rail_dsl::ir::ParamId;
     let mut roots: Vec<Vec<ParamId>> = Vec::with_capacity(model.params.len());
     for (i, p) in model.params.iter().enumerate() {
         let mut own = vec![ParamId(i as u32)];
         if let (None, Some(default)) = (given[i], &p.default) {
-            let mut direct = Vec::new();
-            uses(default, &mut direct);
             // A default uses only earlier parameters, whose roots are known.
-            own.extend(direct.iter().flat_map(|q| roots[q.index()].iter().copied()));
+            own.extend(default.params().iter().flat_map(|q| roots[q.index()].iter().copied()));
             own.sort();
             own.dedup();
         }

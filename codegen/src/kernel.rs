@@ -1032,7 +1032,7 @@ mod tests {
 
     /// A temporary that folds to an atom (`t1 = −t0`, `t0 = −q`) is read as the atom, so no
     /// temporary is a bare atom after folding (the tape compiler would alias the atom's
-    /// register); on every bundled model's kernels too.
+    /// register). The bundled models: `tests/tests/backends_tape.rs`.
     #[test]
     fn no_temporary_folds_to_a_bare_atom() {
         use LExpr::*;
@@ -1049,7 +1049,6 @@ mod tests {
         };
         let mut after = before.clone();
         fold_negations(&mut after);
-        let atom = |e: &LExpr| matches!(e, Input(_) | Num(_) | Temp(_) | Cached(_));
         assert_eq!(after.temps, vec![Neg(q())]);
         // t1·t1 + (t0 + t0) → q·q + (t0 − q).
         assert_eq!(
@@ -1063,22 +1062,6 @@ mod tests {
             let input = |_: Slot| x;
             let (u, v) = (eval_lowered(&before, &arena, &input), eval_lowered(&after, &arena, &input));
             assert_eq!(u[0].2.to_bits(), v[0].2.to_bits(), "q = {x}");
-        }
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models");
-        let mut paths: Vec<_> = std::fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap().path())
-            .filter(|p| p.extension().is_some_and(|x| x == "rail"))
-            .collect();
-        paths.sort();
-        assert!(paths.len() >= 3, "{paths:?}");
-        for path in paths {
-            let model = rail_dsl::load(&path).unwrap().model;
-            let eom = crate::mechanics::derive(&model, &crate::mechanics::DeriveOptions::default()).unwrap();
-            let ks = KernelSet::new(&eom).unwrap();
-            for k in ks.all() {
-                assert!(!k.lowered.temps.iter().any(atom), "{}: kernel {} has a bare atom", path.display(), k.name);
-            }
         }
     }
 

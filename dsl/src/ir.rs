@@ -166,6 +166,26 @@ pub enum Expr {
 }
 
 impl Expr {
+    /// The parameters the expression mentions, sorted, without repeats.
+    pub fn params(&self) -> Vec<ParamId> {
+        fn walk(e: &Expr, out: &mut Vec<ParamId>) {
+            match e {
+                Expr::Param(p) => out.push(*p),
+                Expr::Num(_) | Expr::Const(_) | Expr::Coord(_) | Expr::Cyclic(_) | Expr::Time => {}
+                Expr::Neg(a) | Expr::Call(_, a) => walk(a, out),
+                Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) | Expr::Pow(a, b) => {
+                    walk(a, out);
+                    walk(b, out);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        walk(self, &mut out);
+        out.sort();
+        out.dedup();
+        out
+    }
+
     /// Evaluates with parameter values `params`, all coordinates and time at zero.
     /// Used for defaults, bounds and the positivity checks of validation.
     pub fn eval_params(&self, params: &[f64]) -> f64 {

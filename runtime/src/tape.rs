@@ -169,9 +169,7 @@ impl Instr {
             Store { src, .. } => [Some(src), None, None, None],
         }
     }
-}
 
-impl Instr {
     /// The same instruction with its registers renamed: `read` maps each one read, left to
     /// right as [`Instr::reads`] lists them, then `write` the one written.
     pub fn rename(self, write: impl FnOnce(Reg) -> Reg, mut read: impl FnMut(Reg) -> Reg) -> Instr {
@@ -694,12 +692,12 @@ pub struct TapeModel {
     dense: [bool; 2],
 }
 
-/// Whether `block` stores every entry of its `n_bufs` output buffers of length `len`.
-fn stores_every_entry(block: &Block, n_bufs: usize, len: usize) -> bool {
-    let mut stored = vec![false; n_bufs * len];
+/// Whether `block`, writing one output buffer of length `len`, stores every entry of it.
+fn stores_every_entry(block: &Block, len: usize) -> bool {
+    let mut stored = vec![false; len];
     for ins in &block.instrs {
-        if let Instr::Store { buf, idx, .. } = *ins
-            && let Some(s) = stored.get_mut(usize::from(buf) * len + usize::from(idx))
+        if let Instr::Store { idx, .. } = *ins
+            && let Some(s) = stored.get_mut(usize::from(idx))
         {
             *s = true;
         }
@@ -743,7 +741,7 @@ impl TapeModel {
         tape.run_prologue(&mut regs, &params);
         let mass_structure = tape.mass_structure();
         let n = tape.n_coords as usize;
-        let dense = [stores_every_entry(&tape.mass, 1, n * n), stores_every_entry(&tape.forcing, 1, n)];
+        let dense = [stores_every_entry(&tape.mass, n * n), stores_every_entry(&tape.forcing, n)];
         Ok(TapeModel { info, tape, params, regs: Mutex::new(regs), mass_structure, dense })
     }
     pub fn info(&self) -> &ModelInfo {

@@ -12,13 +12,7 @@ use rail_codegen::tape_compile::tape_model_from_eom;
 use rail_runtime::model::outputs_at;
 
 fn models() -> Vec<PathBuf> {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../models");
-    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "rail"))
-        .collect();
-    v.sort();
+    let v = rail_tests::model_files();
     assert!(v.len() >= 6, "expected the six bundled models, found {v:?}");
     v
 }
@@ -104,6 +98,26 @@ fn tape_agrees_with_direct_evaluation_for_every_model() {
             tape.tape().len()
         );
         assert!(worst < 1e-12, "{}: tape vs eval differ by {worst:e}", eom.model.name);
+    }
+}
+
+/// No kernel of any bundled model keeps a temporary that is a bare input, number, prologue
+/// value or temporary after the negations are folded: the tape compiler gives a temporary the
+/// register of the value it holds, so such a temporary would alias that value's register
+/// (`kernel::fold_negations`, whose unit test builds the case by hand).
+#[test]
+fn no_kernel_temporary_is_a_bare_atom() {
+    use rail_codegen::kernel::{KernelSet, LExpr};
+    for path in models() {
+        let ks = KernelSet::new(&derive(&path)).unwrap_or_else(|d| panic!("{}: {d:?}", path.display()));
+        for k in ks.all() {
+            let atom = k
+                .lowered
+                .temps
+                .iter()
+                .position(|e| matches!(e, LExpr::Input(_) | LExpr::Num(_) | LExpr::Temp(_) | LExpr::Cached(_)));
+            assert_eq!(atom, None, "{}: kernel {}", path.display(), k.name);
+        }
     }
 }
 

@@ -220,6 +220,11 @@ fn float_typed(v: f64) -> TokenStream {
     }
 }
 
+/// `name` for an argument one of the input slots `reads` needs, `_name` otherwise.
+fn arg_name(reads: &[Slot], name: &str, used: impl Fn(Slot) -> bool) -> Ident {
+    if reads.iter().any(|&s| used(s)) { format_ident!("{}", name) } else { format_ident!("_{}", name) }
+}
+
 /// `e` reads a parameter.
 fn reads_param(e: &LExpr) -> bool {
     let mut found = false;
@@ -484,13 +489,10 @@ impl Emitter<'_> {
         reads.sort();
         reads.dedup();
         let body = self.body_with(&k.forcing, &reads, &[format_ident!("qdd")], &outputs);
-        let used = |f: fn(&Slot) -> bool, name: &str| {
-            if reads.iter().any(f) { format_ident!("{}", name) } else { format_ident!("_{}", name) }
-        };
         let (t, q, qd) = (
-            used(|s| *s == Slot::Time, "t"),
-            used(|s| matches!(s, Slot::Q(_)), "q"),
-            used(|s| matches!(s, Slot::Qd(_)), "qd"),
+            arg_name(&reads, "t", |s| s == Slot::Time),
+            arg_name(&reads, "q", |s| matches!(s, Slot::Q(_))),
+            arg_name(&reads, "qd", |s| matches!(s, Slot::Qd(_))),
         );
         quote! {
             fn accelerations_into(&self, #t: f64, #q: &[f64], #qd: &[f64], qdd: &mut [f64]) -> bool {
@@ -502,7 +504,7 @@ impl Emitter<'_> {
 
     /// `name` for an argument the kernel reads, `_name` otherwise (so there are no warnings).
     fn arg(&self, k: &Kernel, name: &str, used: impl Fn(Slot) -> bool) -> Ident {
-        if k.reads_any(used) { format_ident!("{}", name) } else { format_ident!("_{}", name) }
+        arg_name(&k.reads, name, used)
     }
 
     fn module(&self) -> TokenStream {

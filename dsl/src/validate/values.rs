@@ -160,21 +160,7 @@ fn first_line(model: &ir::Model, span: Span) -> Span {
 
 /// The parameters the expressions mention, sorted, without repeats.
 fn params_of(exprs: &[&Expr]) -> Vec<ParamId> {
-    fn walk(e: &Expr, out: &mut Vec<ParamId>) {
-        match e {
-            Expr::Param(p) => out.push(*p),
-            Expr::Num(_) | Expr::Const(_) | Expr::Coord(_) | Expr::Cyclic(_) | Expr::Time => {}
-            Expr::Neg(a) | Expr::Call(_, a) => walk(a, out),
-            Expr::Add(a, b) | Expr::Sub(a, b) | Expr::Mul(a, b) | Expr::Div(a, b) | Expr::Pow(a, b) => {
-                walk(a, out);
-                walk(b, out);
-            }
-        }
-    }
-    let mut out = Vec::new();
-    for e in exprs {
-        walk(e, &mut out);
-    }
+    let mut out: Vec<ParamId> = exprs.iter().flat_map(|e| e.params()).collect();
     out.sort();
     out.dedup();
     out
